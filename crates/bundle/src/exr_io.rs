@@ -1,0 +1,171 @@
+//! `maps.exr` ↔ [`Maps`]: one EXR part per side and quantity, named `side.quantity`.
+//!
+//! Float quantities are stored as 32-bit float channels, `id` and `ply` as 32-bit unsigned
+//! integer channels. Compression is ZIP (16 scan lines) in increasing line order, so the same maps
+//! always give the same bytes.
+
+use std::path::Path;
+
+use exr::prelude::*;
+use std::result::Result;
+
+use crate::maps::{Maps, SideMaps, QUANTITIES, SIDES};
+use crate::BundleError;
+
+const EXR_MAGIC: [u8; 4] = [0x76, 0x2f, 0x31, 0x01];
+
+fn encoding() -> Encoding {
+    Encoding {
+        compression: Compression::ZIP16,
+        blocks: Blocks::ScanLines,
+        line_order: LineOrder::Increasing,
+    }
+}
+
+/// Writes both sides' maps as a multi-part EXR.
+pub fn write_maps(path: &Path, maps: &Maps) -> Result<(), BundleError> {
+    let n = maps.resolution as usize;
+    let size = Vec2(n, n);
+    let mut layers: Vec<Layer<AnyChannels<FlatSamples>>> = Vec::new();
+    for side in SIDES {
+        let s = maps.side(side).expect("side");
+        for (q, names) in QUANTITIES {
+            let data: Vec<FlatSamples> = match *q {
+                "id" => vec![FlatSamples::U32(s.id.clone())],
+                "ply" => vec![FlatSamples::U32(s.ply.clone())],
+                _ => s.channels(q).into_iter().map(FlatSamples::F32).collect(),
+            };
+            let channels: SmallVec<[AnyChannel<FlatSamples>; 4]> = names
+                .iter()
+                .zip(data)
+                .map(|(name, d)| AnyChannel::new(*name, d))
+                .collect();
+            layers.push(Layer::new(
+                size,
+                LayerAttributes::named(format!("{side}.{q}").as_str()),
+                encoding(),
+                AnyChannels::sort(channels),
+            ));
+        }
+    }
+    let image = Image::from_layers(ImageAttributes::new(IntegerBounds::from_dimensions(size)), layers);
+    image
+        .write()
+        .to_file(path)
+        .map_err(|e| BundleError::io(path, format!("cannot write the EXR: {e}")))
+}
+
+/// Reads the parts `write_maps` writes, of `resolution × resolution` texels each.
+pub fn read_maps(path: &Path, resolution: u32, tile_mm: [f32; 2]) -> Result<Maps, BundleError> {
+    let image = read_exr(path)?;
+    let n = resolution as usize;
+    let mut maps = Maps {
+        resolution,
+        tile_mm,
+        front: SideMaps::default(),
+        back: SideMaps::default(),
+    };
+    for side in SIDES {
+        let s = maps.side_mut(side).expect("side");
+        for (q, names) in QUANTITIES {
+            let part = format!("{side}.{q}");
+            let chans = part_channels(path, &image, &part, names, n)?;
+            let v3 = |c: &[Vec<f32>]| -> Vec<[f32; 3]> {
+                (0..n * n).map(|k| [c[0][k], c[1][k], c[2][k]]).collect()
+            };
+            match *q {
+                "tangent" => s.tangent = v3(&chans),
+                "normal" => s.normal = v3(&chans),
+                "height" => s.height = chans[0].clone(),
+                "id" => s.id = as_u32(path, &image, &part)?,
+                "ply" => s.ply = as_u32(path, &image, &part)?,
+                "coverage" => s.coverage = chans[0].clone(),
+                "k_rs" => s.k_rs = v3(&chans),
+                "k_rd" => s.k_rd = v3(&chans),
+                "k_ts" => s.k_ts = v3(&chans),
+                "k_td" => s.k_td = v3(&chans),
+                "params" => s.params = v3(&chans),
+                _ => unreachable!("QUANTITIES is exhaustive"),
+            }
+        }
+    }
+    Ok(maps)
+}
+
+/// A whole multi-part EXR, with a clear error for foreign, truncated or corrupt files.
+pub fn read_exr(path: &Path) -> Result<FlatImage, BundleError> {
+    let head = std::fs::read(path)
+        .map_err(|e| BundleError::io(path, format!("cannot read: {e}")))?;
+    if head.len() < 4 || head[..4] != EXR_MAGIC {
+        return Err(BundleError::invalid(
+            path,
+            "not an OpenEXR file (wrong magic number): the bundle holds a foreign file",
+        ));
+    }
+    read()
+        .no_deep_data()
+        .largest_resolution_level()
+        .all_channels()
+        .all_layers()
+        .all_attributes()
+        .non_parallel()
+        .from_buffered(std::io::Cursor::new(head))
+        .map_err(|e| BundleError::invalid(path, format!("the OpenEXR file is truncated or corrupt: {e}")))
+}
+
+/// The planar f32 channels of a named part, in the order `names` gives them.
+pub fn part_channels(
+    path: &Path,
+    image: &FlatImage,
+    part: &str,
+    names: &[&str],
+    n: usize,
+) -> Result<Vec<Vec<f32>>, BundleError> {
+    let layer = find_part(path, image, part)?;
+    if layer.size != Vec2(n, n) {
+        return Err(BundleError::invalid(
+            path,
+            format!(
+                "part {part} is {}×{} texels, but the manifest says {n}×{n}",
+                layer.size.0, layer.size.1
+            ),
+        ));
+    }
+    names
+        .iter()
+        .map(|name| {
+            layer
+                .channel_data
+                .list
+                .iter()
+                .find(|c| c.name == Text::from(*name))
+                .map(|c| c.sample_data.values_as_f32().collect())
+                .ok_or_else(|| {
+                    BundleError::invalid(path, format!("part {part} has no channel {name}"))
+                })
+        })
+        .collect()
+}
+
+fn find_part<'a>(
+    path: &Path,
+    image: &'a FlatImage,
+    part: &str,
+) -> Result<&'a Layer<AnyChannels<FlatSamples>>, BundleError> {
+    image
+        .layer_data
+        .iter()
+        .find(|l| l.attributes.layer_name.as_ref().map(|t| t.to_string()).as_deref() == Some(part))
+        .ok_or_else(|| BundleError::invalid(path, format!("part {part} is missing")))
+}
+
+fn as_u32(path: &Path, image: &FlatImage, part: &str) -> Result<Vec<u32>, BundleError> {
+    let layer = find_part(path, image, part)?;
+    match &layer.channel_data.list[0].sample_data {
+        FlatSamples::U32(v) => Ok(v.clone()),
+        _ => Err(BundleError::invalid(
+            path,
+            format!("part {part} must hold 32-bit unsigned integers"),
+        )),
+    }
+}

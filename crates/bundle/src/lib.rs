@@ -1,0 +1,265 @@
+//! clothc's on-disk bundles: the contract between the compile, precompute and render stages.
+//!
+//! A bundle is a directory `NAME.bundle/` holding `manifest.ron` (see [`Manifest`]) and
+//! `maps.exr`, a multi-part OpenEXR file with one part per side and quantity (`front.tangent`,
+//! `back.normal`, …; see [`maps::QUANTITIES`]). `docs/bundle-format.md` is the full
+//! specification.
+//!
+//! Writing is atomic: everything goes into a temporary sibling directory that is renamed into
+//! place only when complete, so an interrupted run never leaves a bundle a later run would trust.
+//! Reading validates the format version, stage, parts, channels, sizes and finiteness, and says
+//! what is wrong.
+
+pub mod exr_io;
+pub mod manifest;
+pub mod maps;
+
+use std::fs;
+use std::path::{Path, PathBuf};
+
+pub use manifest::{
+    AppearanceRecord, Manifest, PartRecord, SourceFile, Stage, YarnRecord, FORMAT_VERSION,
+};
+pub use maps::{Maps, SideMaps, QUANTITIES, SIDES};
+
+/// What can go wrong reading or writing a bundle.
+#[derive(Debug, thiserror::Error)]
+pub enum BundleError {
+    #[error("{path}: {message}")]
+    Io { path: String, message: String },
+    #[error("{path}: not a clothc bundle: {reason}")]
+    NotABundle { path: String, reason: String },
+    #[error("{path}: bundle format version {found} is newer than this clothc reads (up to {supported}); rebuild it or update clothc")]
+    NewerFormat { path: String, found: u32, supported: u32 },
+    #[error("{path}: bundle format version {found} is older than this clothc reads ({supported}); rebuild it with --force")]
+    OlderFormat { path: String, found: u32, supported: u32 },
+    #[error("{path}: malformed manifest at line {line}, column {col}: {message}")]
+    Manifest { path: String, line: usize, col: usize, message: String },
+    #[error("{path}: {message}")]
+    Invalid { path: String, message: String },
+}
+
+impl BundleError {
+    pub(crate) fn io(path: &Path, e: impl std::fmt::Display) -> Self {
+        BundleError::Io {
+            path: path.display().to_string(),
+            message: e.to_string(),
+        }
+    }
+
+    pub(crate) fn invalid(path: &Path, message: impl Into<String>) -> Self {
+        BundleError::Invalid {
+            path: path.display().to_string(),
+            message: message.into(),
+        }
+    }
+}
+
+/// Content hash of canonical inputs: each piece is length-prefixed so that concatenations
+/// cannot collide. Includes the format version.
+pub fn input_hash(pieces: &[&[u8]]) -> String {
+    let mut h = blake3::Hasher::new();
+    h.update(b"clothc-bundle");
+    h.update(&FORMAT_VERSION.to_le_bytes());
+    for p in pieces {
+        h.update(&(p.len() as u64).to_le_bytes());
+        h.update(p);
+    }
+    h.finalize().to_hex().to_string()
+}
+
+/// The part records `maps.exr` holds, in file order.
+pub fn map_parts() -> Vec<PartRecord> {
+    let mut parts = Vec::new();
+    for side in SIDES {
+        for (q, ch) in QUANTITIES {
+            parts.push(PartRecord {
+                name: format!("{side}.{q}"),
+                channels: ch.iter().map(|c| c.to_string()).collect(),
+                sample_type: if matches!(*q, "id" | "ply") { "U32" } else { "F32" }.into(),
+            });
+        }
+    }
+    parts
+}
+
+/// Writes a directory atomically: `fill` writes into a fresh temporary sibling of `dest`,
+/// which then replaces `dest` (an existing `dest` is moved aside first and removed after).
+pub fn write_dir_atomically(
+    dest: &Path,
+    fill: impl FnOnce(&Path) -> Result<(), BundleError>,
+) -> Result<(), BundleError> {
+    let parent = dest
+        .parent()
+        .filter(|p| !p.as_os_str().is_empty())
+        .unwrap_or(Path::new("."));
+    fs::create_dir_all(parent).map_err(|e| BundleError::io(parent, e))?;
+    let name = dest
+        .file_name()
+        .ok_or_else(|| BundleError::invalid(dest, "the output path has no file name"))?
+        .to_string_lossy()
+        .to_string();
+    let tmp = parent.join(format!(".{name}.tmp-{}", std::process::id()));
+    if tmp.exists() {
+        fs::remove_dir_all(&tmp).map_err(|e| BundleError::io(&tmp, e))?;
+    }
+    fs::create_dir(&tmp).map_err(|e| BundleError::io(&tmp, e))?;
+    if let Err(e) = fill(&tmp) {
+        let _ = fs::remove_dir_all(&tmp);
+        return Err(e);
+    }
+    let old = parent.join(format!(".{name}.old-{}", std::process::id()));
+    let had_old = dest.exists();
+    if had_old {
+        fs::rename(dest, &old).map_err(|e| BundleError::io(dest, e))?;
+    }
+    if let Err(e) = fs::rename(&tmp, dest) {
+        if had_old {
+            let _ = fs::rename(&old, dest);
+        }
+        let _ = fs::remove_dir_all(&tmp);
+        return Err(BundleError::io(dest, e));
+    }
+    if had_old {
+        let _ = fs::remove_dir_all(&old);
+    }
+    Ok(())
+}
+
+/// Writes a compiled map bundle atomically.
+pub fn write_map_bundle(dest: &Path, manifest: &Manifest, maps: &Maps) -> Result<(), BundleError> {
+    let text = ron::ser::to_string_pretty(manifest, ron::ser::PrettyConfig::default())
+        .map_err(|e| BundleError::invalid(dest, format!("cannot serialise the manifest: {e}")))?;
+    write_dir_atomically(dest, |tmp| {
+        exr_io::write_maps(&tmp.join("maps.exr"), maps)?;
+        let m = tmp.join("manifest.ron");
+        fs::write(&m, text + "\n").map_err(|e| BundleError::io(&m, e))
+    })
+}
+
+/// Reads and checks a bundle's manifest only.
+pub fn read_manifest(dir: &Path) -> Result<Manifest, BundleError> {
+    let path = dir.join("manifest.ron");
+    if !dir.is_dir() {
+        return Err(BundleError::NotABundle {
+            path: dir.display().to_string(),
+            reason: if dir.exists() {
+                "it is a file, and a bundle is a directory".into()
+            } else {
+                "no such directory".into()
+            },
+        });
+    }
+    let text = fs::read_to_string(&path).map_err(|e| BundleError::NotABundle {
+        path: dir.display().to_string(),
+        reason: format!("cannot read manifest.ron ({e})"),
+    })?;
+    let header: manifest::Header = ron::from_str(&text).map_err(|e| BundleError::Manifest {
+        path: path.display().to_string(),
+        line: e.span.start.line,
+        col: e.span.start.col,
+        message: e.code.to_string(),
+    })?;
+    check_version(&path, header.format_version)?;
+    if header.stage != Stage::Compile {
+        return Err(BundleError::invalid(
+            &path,
+            format!("this is a {:?} bundle, but a compiled map bundle was expected", header.stage),
+        ));
+    }
+    ron::from_str(&text).map_err(|e| BundleError::Manifest {
+        path: path.display().to_string(),
+        line: e.span.start.line,
+        col: e.span.start.col,
+        message: e.code.to_string(),
+    })
+}
+
+/// Checks a format version against this build's.
+pub fn check_version(path: &Path, found: u32) -> Result<(), BundleError> {
+    let p = path.display().to_string();
+    match found.cmp(&FORMAT_VERSION) {
+        std::cmp::Ordering::Greater => Err(BundleError::NewerFormat {
+            path: p,
+            found,
+            supported: FORMAT_VERSION,
+        }),
+        std::cmp::Ordering::Less => Err(BundleError::OlderFormat {
+            path: p,
+            found,
+            supported: FORMAT_VERSION,
+        }),
+        std::cmp::Ordering::Equal => Ok(()),
+    }
+}
+
+/// Reads a compiled map bundle and validates it against its manifest.
+pub fn read_map_bundle(dir: &Path) -> Result<(Manifest, Maps), BundleError> {
+    let manifest = read_manifest(dir)?;
+    if manifest.parts != map_parts() {
+        return Err(BundleError::invalid(
+            &dir.join("manifest.ron"),
+            "the manifest's part list is not the one this format version defines",
+        ));
+    }
+    let maps = exr_io::read_maps(&dir.join("maps.exr"), manifest.resolution, manifest.tile_mm)?;
+    validate_maps(&dir.join("maps.exr"), &maps, manifest.yarns.len())?;
+    Ok((manifest, maps))
+}
+
+/// Checks the values of the maps: finite, unit vectors, ids within the yarn table, coverage in
+/// [0, 1].
+pub fn validate_maps(path: &Path, maps: &Maps, yarn_count: usize) -> Result<(), BundleError> {
+    let n = maps.resolution as usize;
+    let at = |k: usize| format!("texel ({}, {})", k % n, k / n);
+    for side in SIDES {
+        let s = maps.side(side).expect("side");
+        for (q, _) in QUANTITIES {
+            for (c, ch) in s.channels(q).iter().enumerate() {
+                if let Some(k) = ch.iter().position(|v| !v.is_finite()) {
+                    return Err(BundleError::invalid(
+                        path,
+                        format!("part {side}.{q}, channel {c}: non-finite value {} at {}", ch[k], at(k)),
+                    ));
+                }
+            }
+        }
+        for (q, v) in [("tangent", &s.tangent), ("normal", &s.normal)] {
+            if let Some(k) = v.iter().position(|p| {
+                let l2 = p[0] * p[0] + p[1] * p[1] + p[2] * p[2];
+                (l2 - 1.0).abs() > 1e-3
+            }) {
+                return Err(BundleError::invalid(
+                    path,
+                    format!("part {side}.{q}: vector {:?} at {} is not unit length", v[k], at(k)),
+                ));
+            }
+        }
+        if let Some(k) = s.id.iter().position(|&id| id as usize > yarn_count) {
+            return Err(BundleError::invalid(
+                path,
+                format!(
+                    "part {side}.id: id {} at {} is not in the yarn table ({yarn_count} yarns)",
+                    s.id[k],
+                    at(k)
+                ),
+            ));
+        }
+        if let Some(k) = s.coverage.iter().position(|c| !(0.0..=1.0).contains(c)) {
+            return Err(BundleError::invalid(
+                path,
+                format!("part {side}.coverage: {} at {} is outside [0, 1]", s.coverage[k], at(k)),
+            ));
+        }
+    }
+    Ok(())
+}
+
+/// `out/NAME.bundle` for a pattern path, the default output of `clothc compile`.
+pub fn default_bundle_path(pattern: &Path) -> PathBuf {
+    let stem = pattern
+        .file_stem()
+        .map(|s| s.to_string_lossy().to_string())
+        .unwrap_or_else(|| "pattern".into());
+    PathBuf::from("out").join(format!("{stem}.bundle"))
+}

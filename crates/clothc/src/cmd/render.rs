@@ -1,0 +1,106 @@
+//! `clothc render SCENE [-o OUT] [--spp N] [--seed S] [--threads N] [--width W --height H]`
+//!
+//! Renders a scene file (RON, see `clothc_render::scene`) to a linear HDR EXR
+//! (with variance and sample-count channels) and an sRGB PNG preview next to
+//! it. Command-line values override the scene's film and integrator settings.
+//! Ctrl-C stops early and still writes what is done (every pixel averaged over
+//! the samples it got). Prints render time, samples/s and rays/s.
+
+use super::CliError;
+use clothc_render::{render, RenderOptions, Scene};
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
+
+#[derive(clap::Args, Debug)]
+pub struct Args {
+    /// Scene file (.ron).
+    pub scene: PathBuf,
+    /// Output EXR path; the PNG preview is written beside it with a `.png` extension.
+    /// Default: `out/<scene name>.exr`.
+    #[arg(short, long)]
+    pub out: Option<PathBuf>,
+    /// Samples per pixel (overrides the scene's `film.spp`).
+    #[arg(long)]
+    pub spp: Option<u32>,
+    /// Sampler seed (overrides `integrator.seed`).
+    #[arg(long)]
+    pub seed: Option<u32>,
+    /// Worker threads (0 = all cores).
+    #[arg(long, default_value_t = 0)]
+    pub threads: usize,
+    /// Image width in pixels (with --height; overrides `film.width`).
+    #[arg(long, requires = "height")]
+    pub width: Option<u32>,
+    /// Image height in pixels (with --width; overrides `film.height`).
+    #[arg(long, requires = "width")]
+    pub height: Option<u32>,
+    /// Do not draw the progress bar.
+    #[arg(long)]
+    pub no_progress: bool,
+}
+
+fn output_paths(a: &Args) -> (PathBuf, PathBuf) {
+    let exr = match &a.out {
+        Some(p) if p.extension().is_some_and(|e| e.eq_ignore_ascii_case("exr")) => p.clone(),
+        Some(p) if p.extension().is_some_and(|e| e.eq_ignore_ascii_case("png")) => p.with_extension("exr"),
+        Some(p) => p.with_extension("exr"),
+        None => {
+            let stem = a.scene.file_stem().map(|s| s.to_owned()).unwrap_or_else(|| "render".into());
+            Path::new("out").join(stem).with_extension("exr")
+        }
+    };
+    let png = exr.with_extension("png");
+    (exr, png)
+}
+
+pub fn run(a: Args) -> Result<(), CliError> {
+    let scene = Scene::load(&a.scene).map_err(|e| CliError::from_error(&e))?;
+    let cancel = Arc::new(AtomicBool::new(false));
+    {
+        let c = cancel.clone();
+        // A second Ctrl-C while writing falls through to the default (exit).
+        let _ = ctrlc::set_handler(move || {
+            if c.swap(true, Ordering::SeqCst) {
+                std::process::exit(130);
+            }
+        });
+    }
+    let opts = RenderOptions {
+        width: a.width,
+        height: a.height,
+        spp: a.spp,
+        seed: a.seed,
+        threads: a.threads,
+        progress: !a.no_progress,
+        cancel: Some(cancel),
+    };
+    let out = render(&scene, &opts).map_err(|e| CliError::from_error(&e))?;
+    let (exr, png) = output_paths(&a);
+    out.film.write_exr(&exr, true).map_err(|e| CliError::from_error(&e))?;
+    out.film.write_png(&png, out.settings.exposure).map_err(|e| CliError::from_error(&e))?;
+    let s = &out.settings;
+    if out.cancelled {
+        eprintln!(
+            "interrupted: wrote {} of {} samples",
+            out.samples,
+            s.width as u64 * s.height as u64 * s.spp as u64
+        );
+    }
+    println!(
+        "rendered {}x{} at {} spp in {:.2} s: {:.3} M samples/s, {:.2} M rays/s ({} camera/bounce + {} shadow)",
+        s.width,
+        s.height,
+        s.spp,
+        out.elapsed.as_secs_f64(),
+        out.samples_per_sec() / 1e6,
+        out.rays_per_sec() / 1e6,
+        out.rays.closest,
+        out.rays.shadow,
+    );
+    if out.nonfinite > 0 {
+        println!("warning: {} non-finite samples were dropped", out.nonfinite);
+    }
+    println!("wrote {} and {}", exr.display(), png.display());
+    Ok(())
+}

@@ -1,0 +1,51 @@
+//! `clothc`: the command-line front door of the cloth pipeline.
+//!
+//! This crate only parses arguments and calls the stage libraries; every
+//! subcommand lives in its own module under `cmd/` with an `Args` struct and a
+//! `run(args) -> Result<(), CliError>` function.
+
+use std::process::ExitCode;
+
+use clap::{Parser, Subcommand};
+
+mod cmd;
+
+/// Procedural woven and knitted fabric → ply-level maps → physically based renders.
+#[derive(Parser, Debug)]
+#[command(name = "clothc", version, about, long_about = None)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand, Debug)]
+enum Command {
+    /// Evaluate, sample and plot the micro cloth BSDF.
+    Bsdf(cmd::bsdf::Args),
+    /// Compile a pattern (RON or WIF) into a ply-level map bundle.
+    Compile(cmd::compile::Args),
+    /// Print a bundle's manifest and per-part statistics.
+    Inspect(cmd::inspect::Args),
+    /// Draw a labelled contact sheet of every map in a bundle.
+    Preview(cmd::preview::Args),
+    /// Render a scene file to HDR EXR and a PNG preview.
+    Render(cmd::render::Args),
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    let result = match cli.command {
+        Command::Bsdf(a) => cmd::bsdf::run(a),
+        Command::Compile(a) => cmd::compile::run(a),
+        Command::Inspect(a) => cmd::inspect::run(a),
+        Command::Preview(a) => cmd::preview::run(a),
+        Command::Render(a) => cmd::render::run(a),
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("{e}");
+            ExitCode::FAILURE
+        }
+    }
+}

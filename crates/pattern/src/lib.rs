@@ -1,0 +1,195 @@
+//! clothc's pattern compiler: a fabric description → ply-level maps of both cloth sides.
+//!
+//! The stages are typed and each can be used alone:
+//! 1. **parse** ([`parse`], [`wif`]): pattern text (RON, see [`spec`]) or a WIF draft → spec,
+//!    with errors that name file, line, column and field;
+//! 2. **check and lower** ([`woven`]): ranges and cross-field rules, per-thread yarns →
+//!    [`fabric::Fabric`], a periodic set of 3D yarn centrelines with ply structure;
+//! 3. **rasterise** ([`raster`]): fabric → [`clothc_bundle::Maps`].
+//!
+//! [`load`] runs 1, [`Loaded::lower`] runs 2, and [`raster::rasterise`] runs 3.
+
+pub mod error;
+pub mod fabric;
+pub mod parse;
+pub mod raster;
+pub mod spec;
+pub mod weave;
+pub mod wif;
+pub mod woven;
+
+use std::path::{Path, PathBuf};
+
+use clothc_bundle::{AppearanceRecord, SourceFile, YarnRecord};
+
+pub use error::{Diagnostic, PatternError};
+pub use fabric::Fabric;
+pub use raster::{rasterise, RasterSettings};
+pub use spec::{OutputSpec, PatternSpec, WovenSpec};
+
+/// A pattern read from disk, with the text of every file it was made from.
+#[derive(Debug, Clone)]
+pub struct Loaded {
+    pub spec: PatternSpec,
+    pub source: SourceFile,
+    pub draft: Option<(SourceFile, wif::WifDraft)>,
+}
+
+/// Reads a pattern: a `.wif` draft (or any file that starts with a WIF section), or a RON
+/// pattern file, with the draft it references.
+pub fn load(path: &Path) -> Result<Loaded, PatternError> {
+    let name = path.display().to_string();
+    let text = read_text(path, &name)?;
+    let is_wif = path
+        .extension()
+        .is_some_and(|e| e.eq_ignore_ascii_case("wif"))
+        || text.trim_start().to_ascii_uppercase().starts_with("[WIF]");
+    if is_wif {
+        let draft = wif::parse_wif(&text, &name)?;
+        let stem = path
+            .file_stem()
+            .map(|s| s.to_string_lossy().to_string())
+            .unwrap_or_default();
+        let spec = PatternSpec::Woven(WovenSpec {
+            name: Some(stem),
+            weave: spec::Weave::Wif(name.clone()),
+            warp: Default::default(),
+            weft: Default::default(),
+            yarns: Default::default(),
+            warp_sequence: Vec::new(),
+            weft_sequence: Vec::new(),
+            output: Default::default(),
+        });
+        return Ok(Loaded {
+            spec,
+            source: SourceFile {
+                name: name.clone(),
+                text: text.clone(),
+            },
+            draft: Some((SourceFile { name, text }, draft)),
+        });
+    }
+    load_str(&text, &name, path.parent().unwrap_or(Path::new(".")))
+}
+
+/// Reads a RON pattern from text; `name` is used in messages and `base` resolves the path of a
+/// referenced WIF draft.
+pub fn load_str(text: &str, name: &str, base: &Path) -> Result<Loaded, PatternError> {
+    let spec = parse::parse_pattern(text, name)?;
+    let PatternSpec::Woven(w) = &spec;
+    let draft = match &w.weave {
+        spec::Weave::Wif(rel) => {
+            let p = if Path::new(rel).is_absolute() { PathBuf::from(rel) } else { base.join(rel) };
+            let dname = p.display().to_string();
+            let dtext = read_text(&p, &dname).map_err(|mut e| {
+                if let Some((l, c)) = parse::locate_field(text, &["weave"])
+                    .or_else(|| parse::locate_field(text, &["draft"]))
+                {
+                    e.diagnostics.push(
+                        Diagnostic::new(name, format!("the draft `{rel}` is referenced here"))
+                            .at(text, l, c),
+                    );
+                }
+                e
+            })?;
+            let d = wif::parse_wif(&dtext, &dname)?;
+            Some((
+                SourceFile {
+                    name: rel.clone(),
+                    text: dtext,
+                },
+                d,
+            ))
+        }
+        _ => None,
+    };
+    Ok(Loaded {
+        spec,
+        source: SourceFile {
+            name: name.to_string(),
+            text: text.to_string(),
+        },
+        draft,
+    })
+}
+
+fn read_text(path: &Path, name: &str) -> Result<String, PatternError> {
+    std::fs::read_to_string(path).map_err(|e| {
+        let why = match e.kind() {
+            std::io::ErrorKind::NotFound => "no such file".to_string(),
+            std::io::ErrorKind::InvalidData => "not UTF-8 text".to_string(),
+            _ => e.to_string(),
+        };
+        PatternError::one(Diagnostic::new(name, format!("cannot read the file: {why}")))
+    })
+}
+
+impl Loaded {
+    /// The pattern's output settings.
+    pub fn output(&self) -> OutputSpec {
+        let PatternSpec::Woven(w) = &self.spec;
+        w.output
+    }
+
+    /// Checks the pattern and lowers it to the yarn intermediate form.
+    pub fn lower(&self) -> Result<Fabric, PatternError> {
+        let PatternSpec::Woven(w) = &self.spec;
+        let src = woven::Source {
+            file: &self.source.name,
+            text: &self.source.text,
+        };
+        let mut f = woven::lower_woven(w, &src, self.draft.as_ref().map(|d| &d.1))?;
+        if f.name.is_empty() {
+            f.name = Path::new(&self.source.name)
+                .file_stem()
+                .map(|s| s.to_string_lossy().to_string())
+                .unwrap_or_default();
+        }
+        Ok(f)
+    }
+
+    /// Content hash of everything a compile depends on.
+    pub fn hash(&self, settings: RasterSettings) -> String {
+        let draft = self.draft.as_ref().map_or("", |d| d.0.text.as_str());
+        clothc_bundle::input_hash(&[
+            b"compile",
+            env!("CARGO_PKG_VERSION").as_bytes(),
+            self.source.text.as_bytes(),
+            draft.as_bytes(),
+            &settings.resolution.to_le_bytes(),
+            &settings.supersampling.to_le_bytes(),
+        ])
+    }
+}
+
+/// The manifest's yarn table for a fabric; `id` = 1 + index.
+pub fn yarn_records(f: &Fabric) -> Vec<YarnRecord> {
+    let dir = |t: spec::Twist| format!("{t:?}");
+    f.yarns
+        .iter()
+        .enumerate()
+        .map(|(k, y)| YarnRecord {
+            id: k as u32 + 1,
+            kind: y.kind.name().into(),
+            thread: y.thread,
+            name: y.yarn_name.clone(),
+            width_mm: (2.0 * y.half_width) as f32,
+            thickness_mm: (2.0 * y.half_thickness) as f32,
+            plies: y.plies.count,
+            ply_twist_deg: y.plies.twist.to_degrees() as f32,
+            effective_ply_twist_deg: y.effective_ply_twist.to_degrees() as f32,
+            ply_direction: dir(y.plies.direction),
+            fiber_twist_deg: y.plies.fiber_twist.to_degrees() as f32,
+            fiber_direction: dir(y.plies.fiber_direction),
+            appearance: AppearanceRecord {
+                k_rs: y.appearance.k_rs,
+                k_rd: y.appearance.k_rd,
+                k_ts: y.appearance.k_ts,
+                k_td: y.appearance.k_td,
+                sigma: y.appearance.sigma,
+                thickness: y.appearance.thickness,
+                w: y.appearance.w,
+            },
+        })
+        .collect()
+}

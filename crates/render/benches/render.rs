@@ -1,0 +1,97 @@
+//! Renderer benchmark (issue 6): the 512×512, 64 spp diffuse sphere on a plane
+//! lit by a point light and a constant environment, max depth 8
+//! (`pipelines/scenes/sphere-on-plane.ron`), plus raw BVH throughput for
+//! primary (closest-hit) and shadow (any-hit) rays so the shading overhead is
+//! visible.
+//!
+//! ```text
+//! cargo bench -p clothc-render --bench render                 # full size
+//! BENCH_SPP=8 BENCH_THREADS=1 cargo bench -p clothc-render --bench render
+//! ```
+//! A plain `main` (no divan) because one full render takes seconds.
+
+use clothc_render::{render, RenderOptions, Scene};
+use glam::Vec3;
+use rayon::prelude::*;
+use std::path::Path;
+use std::time::Instant;
+
+fn env_u32(name: &str) -> Option<u32> {
+    std::env::var(name).ok().and_then(|v| v.parse().ok())
+}
+
+fn main() {
+    // `cargo bench` passes `--bench`; `cargo test --benches` would pass nothing else useful.
+    if std::env::args().any(|a| a == "--list") {
+        return;
+    }
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../pipelines/scenes/sphere-on-plane.ron");
+    let scene = Scene::load(&path).unwrap_or_else(|e| panic!("{e}"));
+    let threads = env_u32("BENCH_THREADS").unwrap_or(0) as usize;
+    let spp = env_u32("BENCH_SPP");
+    let opts = RenderOptions { threads, spp, ..Default::default() };
+    let out = render(&scene, &opts).unwrap();
+    let s = &out.settings;
+    println!(
+        "render {}x{} {} spp, max depth {}, {} threads: {:.2} s, {:.3} M samples/s, {:.2} M rays/s ({} closest + {} shadow)",
+        s.width,
+        s.height,
+        s.spp,
+        s.max_depth,
+        if threads == 0 { rayon::current_num_threads() } else { threads },
+        out.elapsed.as_secs_f64(),
+        out.samples_per_sec() / 1e6,
+        out.rays_per_sec() / 1e6,
+        out.rays.closest,
+        out.rays.shadow
+    );
+    let img = out.film.mean_image();
+    let mean = img.iter().fold(Vec3::ZERO, |a, c| a + *c) / img.len() as f32;
+    println!("image mean {mean}");
+
+    if std::env::var("BENCH_NO_BVH").is_ok() {
+        return;
+    }
+    // Raw BVH throughput: one primary ray per pixel centre, repeated, then shadow rays
+    // from the hit points to the point light.
+    let cam = scene.camera_for(s.width, s.height).unwrap();
+    let rays: Vec<(Vec3, Vec3)> = (0..s.height)
+        .flat_map(|y| (0..s.width).map(move |x| (x, y)))
+        .map(|(x, y)| {
+            let r = cam.ray(x as f32 + 0.5, y as f32 + 0.5, [0.5, 0.5]);
+            (r.o, r.d)
+        })
+        .collect();
+    let light = Vec3::new(2.0, 4.0, 2.0);
+    let hits: Vec<(Vec3, Vec3, f32)> = rays
+        .iter()
+        .filter_map(|(o, d)| scene.accel.intersect(*o, *d, f32::INFINITY))
+        .map(|h| {
+            let o = h.p + h.ng * 1e-4;
+            let v = light - o;
+            (o, v.normalize(), v.length() * 0.9999)
+        })
+        .collect();
+    let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+    let reps = 8;
+    let t = Instant::now();
+    let n_hit: usize = pool.install(|| {
+        (0..reps)
+            .map(|_| rays.par_iter().filter(|(o, d)| scene.accel.intersect_raw(*o, *d, f32::INFINITY).is_some()).count())
+            .sum()
+    });
+    let primary = (rays.len() * reps) as f64 / t.elapsed().as_secs_f64();
+    let t = Instant::now();
+    let n_occ: usize = pool.install(|| {
+        (0..reps).map(|_| hits.par_iter().filter(|(o, d, tm)| scene.accel.occluded(*o, *d, *tm)).count()).sum()
+    });
+    let shadow = (hits.len() * reps) as f64 / t.elapsed().as_secs_f64();
+    println!(
+        "bvh: {} triangles; primary (closest hit) {:.2} M rays/s ({:.1}% hit); shadow (any hit) {:.2} M rays/s ({:.1}% occluded)",
+        scene.accel.triangle_count(),
+        primary / 1e6,
+        100.0 * n_hit as f64 / (rays.len() * reps) as f64,
+        shadow / 1e6,
+        100.0 * n_occ as f64 / (hits.len() * reps).max(1) as f64,
+    );
+}

@@ -1,0 +1,238 @@
+//! The film: per-pixel accumulation with a **box filter** (each sample is
+//! jittered uniformly inside its pixel and counts only there, weight 1), so a
+//! pixel value is the plain mean of its samples and its variance-of-the-mean is
+//! exact to report.
+//!
+//! Outputs:
+//! - linear HDR EXR (`R`, `G`, `B`, 32-bit float, zip), optionally with
+//!   `variance.R/G/B` (variance of the pixel mean) and `spp` (samples that
+//!   counted) channels;
+//! - an sRGB 8-bit PNG preview, scaled by `2^exposure` then clamped.
+//!
+//! Non-finite samples (NaN, ±∞) are counted and dropped; they never reach a
+//! pixel. Files are written atomically: a temporary file in the target's
+//! directory, renamed over the target.
+
+use crate::error::{Error, Result};
+use crate::math::Rgb;
+use std::io::Write;
+use std::path::Path;
+
+/// Per-pixel running sums (f64 so that long renders stay exact enough).
+#[derive(Clone, Copy, Debug, Default)]
+pub struct PixelAcc {
+    pub sum: [f64; 3],
+    pub sum_sq: [f64; 3],
+    pub n: u32,
+}
+
+impl PixelAcc {
+    #[inline]
+    pub fn add(&mut self, c: Rgb) {
+        for (i, v) in c.to_array().into_iter().enumerate() {
+            let v = v as f64;
+            self.sum[i] += v;
+            self.sum_sq[i] += v * v;
+        }
+        self.n += 1;
+    }
+
+    pub fn mean(&self) -> Rgb {
+        if self.n == 0 {
+            return Rgb::ZERO;
+        }
+        let n = self.n as f64;
+        Rgb::new((self.sum[0] / n) as f32, (self.sum[1] / n) as f32, (self.sum[2] / n) as f32)
+    }
+
+    /// Variance of the mean (sample variance / n); 0 with fewer than 2 samples.
+    pub fn variance_of_mean(&self) -> Rgb {
+        if self.n < 2 {
+            return Rgb::ZERO;
+        }
+        let n = self.n as f64;
+        let v = |i: usize| {
+            let m = self.sum[i] / n;
+            (((self.sum_sq[i] - n * m * m) / (n - 1.0)).max(0.0) / n) as f32
+        };
+        Rgb::new(v(0), v(1), v(2))
+    }
+}
+
+/// A finished image.
+#[derive(Clone, Debug)]
+pub struct Film {
+    pub width: u32,
+    pub height: u32,
+    pub pixels: Vec<PixelAcc>,
+}
+
+impl Film {
+    pub fn new(width: u32, height: u32) -> Self {
+        Film { width, height, pixels: vec![PixelAcc::default(); (width * height) as usize] }
+    }
+
+    pub fn pixel(&self, x: u32, y: u32) -> &PixelAcc {
+        &self.pixels[(y * self.width + x) as usize]
+    }
+
+    pub fn mean_image(&self) -> Vec<Rgb> {
+        self.pixels.iter().map(|p| p.mean()).collect()
+    }
+
+    /// EXR bytes (see module docs for the channels).
+    pub fn exr_bytes(&self, with_variance: bool) -> Result<Vec<u8>, String> {
+        use exr::prelude::*;
+        let (w, h) = (self.width as usize, self.height as usize);
+        let mean = self.mean_image();
+        let chan = |name: &str, f: &dyn Fn(usize) -> f32| {
+            AnyChannel::new(name, FlatSamples::F32((0..w * h).map(f).collect()))
+        };
+        let mut list = vec![
+            chan("R", &|i| mean[i].x),
+            chan("G", &|i| mean[i].y),
+            chan("B", &|i| mean[i].z),
+        ];
+        if with_variance {
+            let var: Vec<Rgb> = self.pixels.iter().map(|p| p.variance_of_mean()).collect();
+            list.push(chan("variance.R", &|i| var[i].x));
+            list.push(chan("variance.G", &|i| var[i].y));
+            list.push(chan("variance.B", &|i| var[i].z));
+            list.push(chan("spp", &|i| self.pixels[i].n as f32));
+        }
+        let layer = Layer::new(
+            (w, h),
+            LayerAttributes::named("clothc"),
+            Encoding::SMALL_LOSSLESS,
+            AnyChannels::sort(list.into()),
+        );
+        let mut buf = std::io::Cursor::new(Vec::new());
+        Image::from_layer(layer).write().to_buffered(&mut buf).map_err(|e| e.to_string())?;
+        Ok(buf.into_inner())
+    }
+
+    /// 8-bit sRGB pixels after `2^exposure` scaling.
+    pub fn srgb8(&self, exposure: f32) -> Vec<u8> {
+        let k = exposure.exp2();
+        let enc = |c: f32| {
+            let c = (c * k).clamp(0.0, 1.0);
+            let s = if c <= 0.003_130_8 { 12.92 * c } else { 1.055 * c.powf(1.0 / 2.4) - 0.055 };
+            (s * 255.0 + 0.5) as u8
+        };
+        self.mean_image().iter().flat_map(|c| [enc(c.x), enc(c.y), enc(c.z)]).collect()
+    }
+
+    pub fn png_bytes(&self, exposure: f32) -> Result<Vec<u8>, String> {
+        use image::ImageEncoder;
+        let mut buf = Vec::new();
+        image::codecs::png::PngEncoder::new(&mut buf)
+            .write_image(&self.srgb8(exposure), self.width, self.height, image::ExtendedColorType::Rgb8)
+            .map_err(|e| e.to_string())?;
+        Ok(buf)
+    }
+
+    pub fn write_exr(&self, path: &Path, with_variance: bool) -> Result<()> {
+        let bytes = self
+            .exr_bytes(with_variance)
+            .map_err(|msg| Error::Output { path: path.to_owned(), msg })?;
+        write_atomic(path, &bytes)
+    }
+
+    pub fn write_png(&self, path: &Path, exposure: f32) -> Result<()> {
+        let bytes =
+            self.png_bytes(exposure).map_err(|msg| Error::Output { path: path.to_owned(), msg })?;
+        write_atomic(path, &bytes)
+    }
+}
+
+/// Writes `bytes` to a temporary file next to `path`, then renames it over `path`.
+pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
+    let err = |msg: String| Error::Output { path: path.to_owned(), msg };
+    let dir = match path.parent() {
+        Some(d) if !d.as_os_str().is_empty() => d,
+        _ => Path::new("."),
+    };
+    std::fs::create_dir_all(dir).map_err(|e| err(e.to_string()))?;
+    let mut b = tempfile::Builder::new();
+    b.prefix(".clothc-").suffix(".tmp");
+    // tempfile's default 0600 is right for secrets, not for images.
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::PermissionsExt;
+        b.permissions(std::fs::Permissions::from_mode(0o644));
+    }
+    let mut tmp = b
+        .tempfile_in(dir)
+        .map_err(|e| err(e.to_string()))?;
+    tmp.write_all(bytes).map_err(|e| err(e.to_string()))?;
+    tmp.as_file().sync_all().map_err(|e| err(e.to_string()))?;
+    tmp.persist(path).map_err(|e| err(e.error.to_string()))?;
+    Ok(())
+}
+
+/// Reads an EXR written by [`Film::exr_bytes`]: `(width, height, mean, variance)`;
+/// variance is `None` without the variance channels.
+#[allow(clippy::type_complexity)]
+pub fn read_exr(path: &Path) -> Result<(u32, u32, Vec<Rgb>, Option<Vec<Rgb>>), String> {
+    use exr::prelude::*;
+    let img = read()
+        .no_deep_data()
+        .largest_resolution_level()
+        .all_channels()
+        .first_valid_layer()
+        .all_attributes()
+        .from_file(path)
+        .map_err(|e| e.to_string())?;
+    let layer = &img.layer_data;
+    let (w, h) = (layer.size.0, layer.size.1);
+    let get = |name: &str| -> Option<Vec<f32>> {
+        layer
+            .channel_data
+            .list
+            .iter()
+            .find(|c| c.name.to_string() == name)
+            .map(|c| c.sample_data.values_as_f32().collect())
+    };
+    let rgb = |p: &str| -> Option<Vec<Rgb>> {
+        let (r, g, b) = (get(&format!("{p}R"))?, get(&format!("{p}G"))?, get(&format!("{p}B"))?);
+        Some((0..w * h).map(|i| Rgb::new(r[i], g[i], b[i])).collect())
+    };
+    let mean = rgb("").ok_or("no R, G, B channels")?;
+    Ok((w as u32, h as u32, mean, rgb("variance.")))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn accumulates_mean_and_variance() {
+        let mut p = PixelAcc::default();
+        for v in [1.0, 2.0, 3.0, 4.0] {
+            p.add(Rgb::splat(v));
+        }
+        assert_eq!(p.mean(), Rgb::splat(2.5));
+        // sample variance 5/3, of the mean 5/12.
+        assert!((p.variance_of_mean().x - 5.0 / 12.0).abs() < 1e-6);
+    }
+
+    #[test]
+    fn exr_round_trip_and_png() {
+        let dir = tempfile::tempdir().unwrap();
+        let mut f = Film::new(3, 2);
+        f.pixels[1].add(Rgb::new(1.0, 2.0, 3.0));
+        f.pixels[1].add(Rgb::new(3.0, 2.0, 1.0));
+        let p = dir.path().join("sub/a.exr");
+        f.write_exr(&p, true).unwrap();
+        let (w, h, mean, var) = read_exr(&p).unwrap();
+        assert_eq!((w, h), (3, 2));
+        assert_eq!(mean[1], Rgb::new(2.0, 2.0, 2.0));
+        assert!((var.unwrap()[1].x - 1.0).abs() < 1e-6);
+        f.write_png(&dir.path().join("a.png"), 0.0).unwrap();
+        let leftovers: Vec<_> = std::fs::read_dir(dir.path().join("sub"))
+            .unwrap()
+            .filter(|e| e.as_ref().unwrap().file_name().to_string_lossy().ends_with(".tmp"))
+            .collect();
+        assert!(leftovers.is_empty());
+    }
+}

@@ -1,0 +1,223 @@
+//! Unidirectional path tracing with next-event estimation and multiple
+//! importance sampling (power heuristic), Russian roulette and a maximum depth.
+//!
+//! - At each scattering vertex one light is chosen uniformly and sampled (NEE);
+//!   a BSDF sample continues the path. Where the continued path hits an area
+//!   light or escapes to the environment, the emission is weighted against the
+//!   light-sampling pdf of that direction, so both strategies count once.
+//!   Delta lights (point, spot) and delta BSDF lobes take weight 1.
+//! - Surfaces that pass light straight through (a [`Material::Null`], later the
+//!   gaps of a sheer cloth) are crossed without counting a bounce: the camera
+//!   path picks "pass" with probability equal to the pass-through weight, and
+//!   shadow rays multiply the pass-through weights of everything they cross.
+//!   MIS keeps using the last real scattering vertex, whose direction the
+//!   crossing does not change.
+//! - Thin two-sided surfaces: the shading frame's `+z` is the front normal and
+//!   both hemispheres are live, so transmission to the other side is an
+//!   ordinary (non-delta) lobe.
+//!
+//! [`Material::Null`]: crate::material::Material::Null
+
+use crate::camera::CameraRay;
+use crate::light::Light;
+use crate::material::ShadingContext;
+use crate::math::{offset_origin, power_heuristic, Frame, Rgb};
+use crate::sampler::Sampler;
+use crate::scene::Scene;
+use glam::Vec3;
+
+/// How many pass-through surfaces one ray segment may cross before it is dropped.
+const MAX_CROSSINGS: u32 = 256;
+/// Spread (radians) assumed for the ray footprint after a diffuse bounce.
+const DIFFUSE_SPREAD: f32 = 0.1;
+
+/// Ray counts, for rays/s figures.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct RayStats {
+    pub closest: u64,
+    pub shadow: u64,
+}
+
+impl RayStats {
+    pub fn add(&mut self, o: &RayStats) {
+        self.closest += o.closest;
+        self.shadow += o.shadow;
+    }
+}
+
+/// Transmittance from `p` (geometric normal `ng`) towards `target` (a point on a
+/// light) or, with `None`, along `wi` to infinity. Towards a point, the ray is
+/// re-aimed from its offset origin so that it ends on the target itself even at
+/// grazing angles (pbrt-v4's `SpawnRayTo`), and stops just short of it.
+fn shadow(scene: &Scene, p: Vec3, ng: Vec3, wi: Vec3, target: Option<Vec3>, st: &mut RayStats) -> Rgb {
+    const SHADOW_EPS: f32 = 1e-4;
+    let mut o = offset_origin(p, ng, wi);
+    let seg = |o: Vec3| match target {
+        Some(t) => {
+            let v = t - o;
+            let len = v.length();
+            (v / len, len * (1.0 - SHADOW_EPS))
+        }
+        None => (wi, f32::INFINITY),
+    };
+    if !scene.has_pass_through {
+        st.shadow += 1;
+        let (d, tmax) = seg(o);
+        let blocked = tmax > 0.0 && scene.accel.occluded(o, d, tmax);
+        return if blocked { Rgb::ZERO } else { Rgb::ONE };
+    }
+    let mut tr = Rgb::ONE;
+    for _ in 0..MAX_CROSSINGS {
+        st.shadow += 1;
+        let (d, tmax) = seg(o);
+        if tmax.is_nan() || tmax <= 0.0 {
+            return tr;
+        }
+        let Some(h) = scene.accel.intersect(o, d, tmax) else { return tr };
+        let mat = &scene.materials[scene.objects[h.object as usize].material as usize];
+        if !mat.has_pass_through() {
+            return Rgb::ZERO;
+        }
+        let ctx = ShadingContext { p: h.p, uv: h.uv, front: d.dot(h.ng) < 0.0, footprint: 0.0 };
+        tr *= mat.pass_through(&ctx, -d);
+        if tr == Rgb::ZERO {
+            return tr;
+        }
+        o = offset_origin(h.p, h.ng, d);
+    }
+    Rgb::ZERO
+}
+
+/// Radiance along a camera ray.
+pub fn radiance(scene: &Scene, ray: CameraRay, pixel_spread: f32, s: &mut Sampler, st: &mut RayStats) -> Rgb {
+    let cfg = &scene.settings;
+    let n_lights = scene.lights.len();
+    let sel_pdf = if n_lights > 0 { 1.0 / n_lights as f32 } else { 0.0 };
+    let (mut o, mut d) = (ray.o, ray.d);
+    let mut l = Rgb::ZERO;
+    let mut beta = Rgb::ONE;
+    let mut depth = 0u32;
+    let mut specular = true;
+    let mut prev_pdf = 0.0f32;
+    let mut prev_p = o;
+    let mut crossings = 0u32;
+    let (mut footprint, mut spread) = (0.0f32, pixel_spread);
+
+    loop {
+        st.closest += 1;
+        let Some(h) = scene.accel.intersect(o, d, f32::INFINITY) else {
+            if let Some(ei) = scene.env {
+                let env = &scene.lights[ei];
+                let le = env.env_le(d);
+                let w = if specular { 1.0 } else { power_heuristic(prev_pdf, env.env_pdf(d) * sel_pdf) };
+                l += beta * le * w;
+            }
+            break;
+        };
+        footprint += h.t * spread;
+        let obj = scene.objects[h.object as usize];
+        if let Some(li) = obj.light {
+            if let Light::Area(a) = &scene.lights[li as usize] {
+                let le = a.le(h.ng, -d);
+                if le != Rgb::ZERO {
+                    let w = if specular {
+                        1.0
+                    } else {
+                        power_heuristic(prev_pdf, a.pdf_solid_angle(prev_p, h.p, h.ng) * sel_pdf)
+                    };
+                    l += beta * le * w;
+                }
+            }
+        }
+        let mat = &scene.materials[obj.material as usize];
+        let ctx = ShadingContext { p: h.p, uv: h.uv, front: d.dot(h.ng) < 0.0, footprint };
+        let bsdf = mat.bsdf(&ctx);
+        if mat.has_pass_through() {
+            let tr = mat.pass_through(&ctx, -d);
+            let p_pass = if bsdf.is_none() { 1.0 } else { tr.max_element().clamp(0.0, 1.0) };
+            if p_pass > 0.0 && (p_pass >= 1.0 || s.next_1d() < p_pass) {
+                beta *= tr / p_pass;
+                crossings += 1;
+                if crossings > MAX_CROSSINGS || beta == Rgb::ZERO {
+                    break;
+                }
+                o = offset_origin(h.p, h.ng, d);
+                continue;
+            }
+            beta /= 1.0 - p_pass;
+        }
+        let Some(bsdf) = bsdf else { break };
+        if depth >= cfg.max_depth {
+            break;
+        }
+        depth += 1;
+        crossings = 0;
+
+        // Use the geometric normal when the shading normal disagrees with the side seen.
+        let wo_w = -d;
+        let mut frame = Frame::from_normal_tangent(h.ns, h.dpdu);
+        if (frame.n.dot(wo_w) > 0.0) != (h.ng.dot(wo_w) > 0.0) {
+            frame = Frame::from_normal_tangent(h.ng, h.dpdu);
+        }
+        let wo = frame.to_local(wo_w);
+
+        // Next-event estimation.
+        if n_lights > 0 {
+            let ul = s.next_2d();
+            let u = s.next_2d();
+            let idx = ((ul[0] * n_lights as f32) as usize).min(n_lights - 1);
+            let light = &scene.lights[idx];
+            if let Some(ls) = light.sample_li(h.p, ul[1], u) {
+                let wi = frame.to_local(ls.wi);
+                let same_geo = (h.ng.dot(ls.wi) > 0.0) == (h.ng.dot(wo_w) > 0.0);
+                let same_sh = wi.z * wo.z > 0.0;
+                if same_geo == same_sh {
+                    let f = bsdf.f(wo, wi) * wi.z.abs();
+                    if f != Rgb::ZERO && ls.pdf > 0.0 {
+                        let target = ls.dist.is_finite().then_some(ls.p);
+                        let tr = shadow(scene, h.p, h.ng, ls.wi, target, st);
+                        if tr != Rgb::ZERO {
+                            let lp = ls.pdf * sel_pdf;
+                            let w = if ls.delta { 1.0 } else { power_heuristic(lp, bsdf.pdf(wo, wi)) };
+                            l += beta * f * ls.li * tr * (w / lp);
+                        }
+                    }
+                }
+            }
+        }
+
+        // Continue the path.
+        let uc = s.next_1d();
+        let u = s.next_2d();
+        let Some(bs) = bsdf.sample(wo, uc, u) else { break };
+        let wi_w = frame.to_world(bs.wi);
+        let same_geo = (h.ng.dot(wi_w) > 0.0) == (h.ng.dot(wo_w) > 0.0);
+        if same_geo != (bs.wi.z * wo.z > 0.0) {
+            break;
+        }
+        beta *= bs.f * (bs.wi.z.abs() / bs.pdf);
+        specular = bs.delta;
+        prev_pdf = bs.pdf;
+        prev_p = h.p;
+        if !bs.delta {
+            spread = spread.max(DIFFUSE_SPREAD);
+        }
+        o = offset_origin(h.p, h.ng, wi_w);
+        d = wi_w;
+
+        if depth >= cfg.rr_depth {
+            let m = beta.max_element();
+            if m < 1.0 {
+                let q = (1.0 - m).max(0.0);
+                if s.next_1d() < q {
+                    break;
+                }
+                beta /= 1.0 - q;
+            }
+        }
+        if beta == Rgb::ZERO {
+            break;
+        }
+    }
+    l
+}

@@ -1,0 +1,321 @@
+//! Lights. Units: point and spot `intensity` in W/sr; area and environment
+//! `radiance` in W/(m²·sr) (per linear RGB channel, as in pbrt-v4 and Mitsuba 3
+//! RGB modes).
+//!
+//! Area lights are emissive triangle meshes sampled uniformly by area, so the
+//! geometry that is sampled is exactly the geometry that is intersected.
+//! Environment directions use Mitsuba 3's equirectangular (lat-long) mapping in
+//! a y-up world, written out in [`EnvMap::dir_to_uv`]: image row 0 is the zenith
+//! (`+y`), the left edge (`u = 0`) looks along `−z` and the centre column along `+z`.
+
+use crate::distrib::{Distribution1D, Distribution2D};
+use crate::math::{luminance, sample_uniform_sphere, sample_uniform_triangle, Rgb, UNIFORM_SPHERE_PDF};
+use crate::texture::RgbImage;
+use glam::{Mat3, Vec3};
+use std::f32::consts::PI;
+
+/// Incident light at a point, from a light sample.
+#[derive(Clone, Copy, Debug)]
+pub struct LightSample {
+    /// Unit direction from the shading point to the light.
+    pub wi: Vec3,
+    /// Incident radiance (or, for delta lights, intensity / r²) before dividing by `pdf`.
+    pub li: Rgb,
+    /// Solid-angle pdf (1 for delta lights).
+    pub pdf: f32,
+    /// Distance to the sampled point (`INFINITY` for the environment).
+    pub dist: f32,
+    /// Sampled point on the light (for the shadow ray's far end).
+    pub p: Vec3,
+    /// Normal at the sampled point (zero for point lights and the environment).
+    pub n: Vec3,
+    pub delta: bool,
+}
+
+/// An emissive triangle mesh.
+#[derive(Debug, Clone)]
+pub struct AreaLight {
+    pub tris: Vec<[Vec3; 3]>,
+    pub cdf: Distribution1D,
+    pub area: f32,
+    pub radiance: Rgb,
+    pub two_sided: bool,
+}
+
+impl AreaLight {
+    pub fn new(tris: Vec<[Vec3; 3]>, radiance: Rgb, two_sided: bool) -> Self {
+        let areas: Vec<f32> =
+            tris.iter().map(|[a, b, c]| 0.5 * (*b - *a).cross(*c - *a).length()).collect();
+        let area = areas.iter().sum();
+        AreaLight { cdf: Distribution1D::new(&areas), tris, area, radiance, two_sided }
+    }
+
+    /// Emitted radiance leaving the surface with normal `n` (front) in direction `w`.
+    #[inline]
+    pub fn le(&self, n: Vec3, w: Vec3) -> Rgb {
+        if self.two_sided || n.dot(w) > 0.0 {
+            self.radiance
+        } else {
+            Rgb::ZERO
+        }
+    }
+
+    /// Solid-angle pdf of having sampled the point `pl` (normal `nl`) from `p`.
+    #[inline]
+    pub fn pdf_solid_angle(&self, p: Vec3, pl: Vec3, nl: Vec3) -> f32 {
+        let d = pl - p;
+        let d2 = d.length_squared();
+        let cos = nl.dot(d).abs() / d2.sqrt();
+        if cos <= 0.0 {
+            return 0.0;
+        }
+        d2 / (cos * self.area)
+    }
+}
+
+/// An equirectangular environment map with luminance × sin θ importance sampling.
+#[derive(Debug, Clone)]
+pub struct EnvMap {
+    pub image: RgbImage,
+    pub scale: f32,
+    /// World → map rotation (inverse of the scene transform).
+    pub to_local: Mat3,
+    pub to_world: Mat3,
+    pub distrib: Distribution2D,
+}
+
+impl EnvMap {
+    pub fn new(image: RgbImage, scale: f32, to_world: Mat3) -> Self {
+        let (w, h) = (image.width as usize, image.height as usize);
+        let mut f = vec![0.0f32; w * h];
+        for y in 0..h {
+            let sin_t = (PI * (y as f32 + 0.5) / h as f32).sin();
+            for x in 0..w {
+                f[y * w + x] = luminance(image.data[y * w + x]).max(0.0) * sin_t;
+            }
+        }
+        EnvMap {
+            distrib: Distribution2D::new(&f, w, h),
+            image,
+            scale,
+            to_local: to_world.inverse(),
+            to_world,
+        }
+    }
+
+    /// Mitsuba 3's lat-long mapping (y-up): `θ = acos(d.y)`, `φ = atan2(d.x, -d.z)`,
+    /// `u = φ / 2π` (wrapped into `[0,1)`), `v = θ / π` (0 at the top row).
+    pub fn dir_to_uv(d: Vec3) -> [f32; 2] {
+        let u = d.x.atan2(-d.z) / (2.0 * PI);
+        let u = if u < 0.0 { u + 1.0 } else { u };
+        [u.min(1.0 - f32::EPSILON), d.y.clamp(-1.0, 1.0).acos() / PI]
+    }
+
+    pub fn uv_to_dir(uv: [f32; 2]) -> Vec3 {
+        let (st, ct) = (uv[1] * PI).sin_cos();
+        let (sp, cp) = (uv[0] * 2.0 * PI).sin_cos();
+        Vec3::new(sp * st, ct, -cp * st)
+    }
+
+    fn lookup(&self, uv: [f32; 2]) -> Rgb {
+        let x = ((uv[0] * self.image.width as f32) as i64).min(self.image.width as i64 - 1);
+        let y = ((uv[1] * self.image.height as f32) as i64).min(self.image.height as i64 - 1);
+        self.image.texel(x, y) * self.scale
+    }
+
+    pub fn le(&self, w: Vec3) -> Rgb {
+        self.lookup(Self::dir_to_uv(self.to_local * w))
+    }
+
+    pub fn pdf(&self, w: Vec3) -> f32 {
+        let uv = Self::dir_to_uv(self.to_local * w);
+        let st = (uv[1] * PI).sin();
+        if st <= 0.0 {
+            return 0.0;
+        }
+        self.distrib.pdf(uv) / (2.0 * PI * PI * st)
+    }
+
+    pub fn sample(&self, u: [f32; 2]) -> Option<(Vec3, Rgb, f32)> {
+        let (uv, p) = self.distrib.sample(u);
+        let st = (uv[1] * PI).sin();
+        if p <= 0.0 || st <= 0.0 {
+            return None;
+        }
+        let d = self.to_world * Self::uv_to_dir(uv);
+        Some((d, self.lookup(uv), p / (2.0 * PI * PI * st)))
+    }
+}
+
+/// The closed set of lights.
+#[derive(Debug, Clone)]
+pub enum Light {
+    Point { p: Vec3, intensity: Rgb },
+    Spot { p: Vec3, dir: Vec3, intensity: Rgb, cos_total: f32, cos_start: f32 },
+    Area(AreaLight),
+    Constant { radiance: Rgb },
+    EnvMap(Box<EnvMap>),
+}
+
+fn smoothstep(a: f32, b: f32, x: f32) -> f32 {
+    if a == b {
+        return if x < a { 0.0 } else { 1.0 };
+    }
+    let t = ((x - a) / (b - a)).clamp(0.0, 1.0);
+    t * t * (3.0 - 2.0 * t)
+}
+
+impl Light {
+    pub fn is_environment(&self) -> bool {
+        matches!(self, Light::Constant { .. } | Light::EnvMap(_))
+    }
+
+    /// Radiance arriving along a ray that escaped the scene in direction `w`.
+    pub fn env_le(&self, w: Vec3) -> Rgb {
+        match self {
+            Light::Constant { radiance } => *radiance,
+            Light::EnvMap(m) => m.le(w),
+            _ => Rgb::ZERO,
+        }
+    }
+
+    /// Solid-angle pdf of sampling the escaped direction `w` (environments only).
+    pub fn env_pdf(&self, w: Vec3) -> f32 {
+        match self {
+            Light::Constant { .. } => UNIFORM_SPHERE_PDF,
+            Light::EnvMap(m) => m.pdf(w),
+            _ => 0.0,
+        }
+    }
+
+    /// Samples incident light at `p`. `uc` picks a triangle, `u` a point/direction.
+    pub fn sample_li(&self, p: Vec3, uc: f32, u: [f32; 2]) -> Option<LightSample> {
+        match self {
+            Light::Point { p: lp, intensity } => {
+                let d = *lp - p;
+                let d2 = d.length_squared();
+                let dist = d2.sqrt();
+                Some(LightSample {
+                    wi: d / dist,
+                    li: *intensity / d2,
+                    pdf: 1.0,
+                    dist,
+                    p: *lp,
+                    n: Vec3::ZERO,
+                    delta: true,
+                })
+            }
+            Light::Spot { p: lp, dir, intensity, cos_total, cos_start } => {
+                let d = *lp - p;
+                let d2 = d.length_squared();
+                let dist = d2.sqrt();
+                let wi = d / dist;
+                let falloff = smoothstep(*cos_total, *cos_start, (-wi).dot(*dir));
+                if falloff <= 0.0 {
+                    return None;
+                }
+                Some(LightSample {
+                    wi,
+                    li: *intensity * falloff / d2,
+                    pdf: 1.0,
+                    dist,
+                    p: *lp,
+                    n: Vec3::ZERO,
+                    delta: true,
+                })
+            }
+            Light::Area(a) => {
+                let (i, _, _) = a.cdf.sample_discrete(uc);
+                let [v0, v1, v2] = a.tris[i];
+                let (b1, b2) = sample_uniform_triangle(u);
+                let pl = v0 * (1.0 - b1 - b2) + v1 * b1 + v2 * b2;
+                let n = (v1 - v0).cross(v2 - v0).normalize_or_zero();
+                let d = pl - p;
+                let dist = d.length();
+                if dist <= 0.0 {
+                    return None;
+                }
+                let wi = d / dist;
+                let li = a.le(n, -wi);
+                let pdf = a.pdf_solid_angle(p, pl, n);
+                (pdf > 0.0 && pdf.is_finite() && li != Rgb::ZERO)
+                    .then_some(LightSample { wi, li, pdf, dist, p: pl, n, delta: false })
+            }
+            Light::Constant { radiance } => {
+                let wi = sample_uniform_sphere(u);
+                Some(LightSample {
+                    wi,
+                    li: *radiance,
+                    pdf: UNIFORM_SPHERE_PDF,
+                    dist: f32::INFINITY,
+                    p: Vec3::ZERO,
+                    n: Vec3::ZERO,
+                    delta: false,
+                })
+            }
+            Light::EnvMap(m) => {
+                let (wi, li, pdf) = m.sample(u)?;
+                Some(LightSample {
+                    wi,
+                    li,
+                    pdf,
+                    dist: f32::INFINITY,
+                    p: Vec3::ZERO,
+                    n: Vec3::ZERO,
+                    delta: false,
+                })
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn latlong_round_trip_and_orientation() {
+        for uv in [[0.1, 0.2], [0.6, 0.5], [0.9, 0.8]] {
+            let d = EnvMap::uv_to_dir(uv);
+            let b = EnvMap::dir_to_uv(d);
+            assert!((uv[0] - b[0]).abs() < 1e-5 && (uv[1] - b[1]).abs() < 1e-5);
+        }
+        assert!(EnvMap::uv_to_dir([0.3, 0.0]).y > 0.999);
+        assert!((EnvMap::uv_to_dir([0.0, 0.5]) - -Vec3::Z).length() < 1e-6);
+    }
+
+    #[test]
+    fn envmap_sampling_pdf_consistent_and_normalised() {
+        let (w, h) = (8u32, 4u32);
+        let data = (0..w * h).map(|i| Rgb::splat(1.0 + (i % 5) as f32)).collect();
+        let m = EnvMap::new(RgbImage { width: w, height: h, data }, 1.0, Mat3::IDENTITY);
+        // ∫ pdf dω = 1 via uniform sphere quadrature.
+        let n = 200;
+        let mut s = 0.0;
+        for i in 0..n {
+            for j in 0..n {
+                let d = sample_uniform_sphere([(i as f32 + 0.5) / n as f32, (j as f32 + 0.5) / n as f32]);
+                s += m.pdf(d) / UNIFORM_SPHERE_PDF;
+            }
+        }
+        assert!((s / (n * n) as f32 - 1.0).abs() < 0.01, "{}", s / (n * n) as f32);
+        for k in 0..50 {
+            let (d, _, p) = m.sample([(k as f32 + 0.3) / 50.0, ((k * 17) % 50) as f32 / 50.0 + 0.01]).unwrap();
+            assert!((m.pdf(d) - p).abs() < 1e-3 * p, "{} {}", m.pdf(d), p);
+        }
+    }
+
+    #[test]
+    fn area_light_pdf() {
+        let a = AreaLight::new(
+            vec![[Vec3::ZERO, Vec3::X, Vec3::Y], [Vec3::X, Vec3::X + Vec3::Y, Vec3::Y]],
+            Rgb::ONE,
+            false,
+        );
+        assert!((a.area - 1.0).abs() < 1e-6);
+        let p = Vec3::new(0.5, 0.5, 2.0);
+        let s = Light::Area(a.clone()).sample_li(p, 0.3, [0.5, 0.5]).unwrap();
+        assert!((s.pdf - a.pdf_solid_angle(p, s.p, s.n)).abs() < 1e-5);
+        assert!(Light::Area(a).sample_li(Vec3::new(0.5, 0.5, -2.0), 0.3, [0.5, 0.5]).is_none());
+    }
+}

@@ -1,0 +1,221 @@
+//! Materials and their BSDFs.
+//!
+//! # Conventions (shared with the cloth BSDF that joins [`Material`] later)
+//! - Directions are in the local shading frame: `+z` is the shading normal on
+//!   the surface's **front** side (the side its geometric normal faces). Both
+//!   sides are valid: `wo.z < 0` means the viewer is on the back.
+//! - `wo` points towards the viewer, `wi` towards the light; both unit length.
+//! - [`Bsdf::f`] excludes the cosine; pdfs are per unit solid angle of `wi`.
+//! - Random numbers come in as arguments; nothing owns a generator.
+//! - A perfect straight-through transmission (a gap in a sheer cloth, a
+//!   [`Material::Null`] surface) is a *pass-through* lobe: it is not part of
+//!   the BSDF but is returned by [`Material::pass_through`], so the integrator
+//!   can continue the ray unchanged and shadow rays can be attenuated by it.
+
+use crate::math::{cosine_hemisphere_pdf, luminance, sample_cosine_hemisphere, Rgb};
+use crate::texture::Texture;
+use glam::{Vec2, Vec3};
+use std::f32::consts::FRAC_1_PI;
+
+/// What a material may look at where a ray hits it.
+#[derive(Clone, Copy, Debug)]
+pub struct ShadingContext {
+    pub p: Vec3,
+    pub uv: Vec2,
+    /// True when the incoming ray arrived from the front side.
+    pub front: bool,
+    /// World-space width of the ray's footprint at the hit (for filtering).
+    pub footprint: f32,
+}
+
+/// A sampled direction.
+#[derive(Clone, Copy, Debug)]
+pub struct BsdfSample {
+    pub wi: Vec3,
+    /// `f(wo, wi)` without the cosine (for delta lobes: the weight times pdf divided by |cos|).
+    pub f: Rgb,
+    pub pdf: f32,
+    pub delta: bool,
+}
+
+/// A BSDF at one shading point, textures already resolved. `Copy` and closed.
+#[derive(Clone, Copy, Debug)]
+pub enum Bsdf {
+    /// Lambertian reflection on whichever side `wo` is.
+    Diffuse { albedo: Rgb },
+    /// Lambertian reflection `r` on `wo`'s side and Lambertian transmission `t` to the other side.
+    DiffuseTransmitter { r: Rgb, t: Rgb },
+}
+
+impl Bsdf {
+    pub fn f(&self, wo: Vec3, wi: Vec3) -> Rgb {
+        let same = wo.z * wi.z > 0.0;
+        match *self {
+            Bsdf::Diffuse { albedo } => {
+                if same {
+                    albedo * FRAC_1_PI
+                } else {
+                    Rgb::ZERO
+                }
+            }
+            Bsdf::DiffuseTransmitter { r, t } => (if same { r } else { t }) * FRAC_1_PI,
+        }
+    }
+
+    pub fn pdf(&self, wo: Vec3, wi: Vec3) -> f32 {
+        let same = wo.z * wi.z > 0.0;
+        match *self {
+            Bsdf::Diffuse { .. } => {
+                if same {
+                    cosine_hemisphere_pdf(wi.z.abs())
+                } else {
+                    0.0
+                }
+            }
+            Bsdf::DiffuseTransmitter { r, t } => {
+                let pr = reflect_probability(r, t);
+                (if same { pr } else { 1.0 - pr }) * cosine_hemisphere_pdf(wi.z.abs())
+            }
+        }
+    }
+
+    /// Samples `wi` given `wo`; `uc` picks the lobe, `u` the direction.
+    pub fn sample(&self, wo: Vec3, uc: f32, u: [f32; 2]) -> Option<BsdfSample> {
+        if wo.z == 0.0 {
+            return None;
+        }
+        let side = wo.z.signum();
+        let mut wi = sample_cosine_hemisphere(u);
+        match *self {
+            Bsdf::Diffuse { albedo } => {
+                wi.z *= side;
+                let pdf = cosine_hemisphere_pdf(wi.z.abs());
+                (pdf > 0.0).then_some(BsdfSample { wi, f: albedo * FRAC_1_PI, pdf, delta: false })
+            }
+            Bsdf::DiffuseTransmitter { r, t } => {
+                let pr = reflect_probability(r, t);
+                let reflect = uc < pr;
+                wi.z *= if reflect { side } else { -side };
+                let p_lobe = if reflect { pr } else { 1.0 - pr };
+                let pdf = p_lobe * cosine_hemisphere_pdf(wi.z.abs());
+                let f = if reflect { r } else { t } * FRAC_1_PI;
+                (pdf > 0.0).then_some(BsdfSample { wi, f, pdf, delta: false })
+            }
+        }
+    }
+}
+
+fn reflect_probability(r: Rgb, t: Rgb) -> f32 {
+    let (lr, lt) = (luminance(r).max(0.0), luminance(t).max(0.0));
+    if lr + lt > 0.0 {
+        lr / (lr + lt)
+    } else {
+        0.5
+    }
+}
+
+/// The closed set of materials. The cloth model joins here.
+#[derive(Clone, Debug)]
+pub enum Material {
+    Diffuse { albedo: Texture },
+    DiffuseTransmitter { reflectance: Texture, transmittance: Texture },
+    /// No scattering at all: rays and shadow rays pass straight through.
+    Null,
+}
+
+impl Material {
+    /// The BSDF at a hit, or `None` when the surface only passes light through.
+    pub fn bsdf(&self, ctx: &ShadingContext) -> Option<Bsdf> {
+        match self {
+            Material::Diffuse { albedo } => Some(Bsdf::Diffuse { albedo: albedo.eval(ctx.uv) }),
+            Material::DiffuseTransmitter { reflectance, transmittance } => {
+                Some(Bsdf::DiffuseTransmitter {
+                    r: reflectance.eval(ctx.uv),
+                    t: transmittance.eval(ctx.uv),
+                })
+            }
+            Material::Null => None,
+        }
+    }
+
+    /// Straight-through (delta) transmittance for a ray travelling along `-wo`
+    /// (world space; may depend on direction and side for thin sheer surfaces).
+    pub fn pass_through(&self, _ctx: &ShadingContext, _wo: Vec3) -> Rgb {
+        match self {
+            Material::Null => Rgb::ONE,
+            Material::Diffuse { .. } | Material::DiffuseTransmitter { .. } => Rgb::ZERO,
+        }
+    }
+
+    /// Cheap test: can this material ever pass light straight through?
+    pub fn has_pass_through(&self) -> bool {
+        matches!(self, Material::Null)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn dirs() -> Vec<Vec3> {
+        let mut v = Vec::new();
+        for i in 0..16 {
+            for j in 0..16 {
+                let u = [(i as f32 + 0.5) / 16.0, (j as f32 + 0.5) / 16.0];
+                v.push(sample_cosine_hemisphere(u));
+            }
+        }
+        v
+    }
+
+    /// Sampling agrees with `f` and `pdf`, and the sampled estimator of the
+    /// albedo matches the expected albedo (white furnace through sampling).
+    #[test]
+    fn sample_matches_eval_and_pdf() {
+        let bsdfs = [
+            Bsdf::Diffuse { albedo: Rgb::splat(0.7) },
+            Bsdf::DiffuseTransmitter { r: Rgb::splat(0.3), t: Rgb::splat(0.6) },
+        ];
+        let wo = Vec3::new(0.3, -0.2, 0.9).normalize();
+        for b in bsdfs {
+            let mut albedo = Rgb::ZERO;
+            let n = 4096;
+            for k in 0..n {
+                let uc = ((k * 7919) % n) as f32 / n as f32;
+                let u = [(k % 64) as f32 / 64.0 + 0.5 / 64.0, (k / 64) as f32 / 64.0 + 0.5 / 64.0];
+                for wo in [wo, -wo] {
+                    let s = b.sample(wo, uc, u).unwrap();
+                    assert!((b.f(wo, s.wi) - s.f).abs().max_element() < 1e-6);
+                    assert!((b.pdf(wo, s.wi) - s.pdf).abs() < 1e-4 * s.pdf.max(1.0));
+                    if wo.z > 0.0 {
+                        albedo += s.f * s.wi.z.abs() / s.pdf;
+                    }
+                }
+            }
+            albedo /= n as f32;
+            let expect = match b {
+                Bsdf::Diffuse { albedo } => albedo,
+                Bsdf::DiffuseTransmitter { r, t } => r + t,
+            };
+            assert!((albedo - expect).abs().max_element() < 1e-3, "{albedo} vs {expect}");
+            // pdf integrates to one over the sphere.
+            let mut total = 0.0;
+            for d in dirs() {
+                for wi in [d, Vec3::new(d.x, d.y, -d.z)] {
+                    total += b.pdf(wo, wi) / cosine_hemisphere_pdf(d.z);
+                }
+            }
+            assert!((total / 256.0 - 1.0).abs() < 1e-3, "{total}");
+        }
+    }
+
+    #[test]
+    fn diffuse_is_two_sided_and_transmitter_crosses() {
+        let d = Bsdf::Diffuse { albedo: Rgb::ONE };
+        assert!(d.f(Vec3::new(0.0, 0.0, -1.0), Vec3::new(0.0, 0.6, -0.8)).x > 0.0);
+        assert_eq!(d.f(Vec3::Z, -Vec3::Z), Rgb::ZERO);
+        let t = Bsdf::DiffuseTransmitter { r: Rgb::ZERO, t: Rgb::ONE };
+        assert_eq!(t.f(Vec3::Z, Vec3::Z), Rgb::ZERO);
+        assert!(t.f(Vec3::Z, -Vec3::Z).x > 0.0);
+    }
+}

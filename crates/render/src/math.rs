@@ -1,0 +1,157 @@
+//! Small math helpers: orthonormal frames, warps from the unit square, MIS weights.
+
+use glam::{Vec2, Vec3};
+use std::f32::consts::{FRAC_1_PI, PI};
+
+/// RGB radiance/reflectance triple (linear Rec.709 primaries).
+pub type Rgb = Vec3;
+
+/// Rec.709 luminance.
+#[inline]
+pub fn luminance(c: Rgb) -> f32 {
+    0.2126 * c.x + 0.7152 * c.y + 0.0722 * c.z
+}
+
+/// An orthonormal frame; `n` is the local `+z`.
+#[derive(Clone, Copy, Debug)]
+pub struct Frame {
+    pub s: Vec3,
+    pub t: Vec3,
+    pub n: Vec3,
+}
+
+impl Frame {
+    /// Frame around `n` (unit) using Duff et al. 2017 (branchless ONB).
+    pub fn from_normal(n: Vec3) -> Self {
+        let sign = 1.0f32.copysign(n.z);
+        let a = -1.0 / (sign + n.z);
+        let b = n.x * n.y * a;
+        let s = Vec3::new(1.0 + sign * n.x * n.x * a, sign * b, -sign * n.x);
+        let t = Vec3::new(b, sign + n.y * n.y * a, -n.y);
+        Frame { s, t, n }
+    }
+
+    /// Frame around `n` whose `s` follows the projection of `tangent` (falls back to any frame).
+    pub fn from_normal_tangent(n: Vec3, tangent: Vec3) -> Self {
+        let s = tangent - n * n.dot(tangent);
+        let len = s.length();
+        if len.is_nan() || len <= 1e-6 {
+            return Self::from_normal(n);
+        }
+        let s = s / len;
+        Frame { s, t: n.cross(s), n }
+    }
+
+    #[inline]
+    pub fn to_local(&self, v: Vec3) -> Vec3 {
+        Vec3::new(v.dot(self.s), v.dot(self.t), v.dot(self.n))
+    }
+
+    #[inline]
+    pub fn to_world(&self, v: Vec3) -> Vec3 {
+        self.s * v.x + self.t * v.y + self.n * v.z
+    }
+}
+
+/// Concentric map of the unit square to the unit disc (Shirley–Chiu).
+pub fn sample_concentric_disk(u: [f32; 2]) -> Vec2 {
+    let o = Vec2::new(2.0 * u[0] - 1.0, 2.0 * u[1] - 1.0);
+    if o.x == 0.0 && o.y == 0.0 {
+        return Vec2::ZERO;
+    }
+    let (r, theta) = if o.x.abs() > o.y.abs() {
+        (o.x, PI / 4.0 * (o.y / o.x))
+    } else {
+        (o.y, PI / 2.0 - PI / 4.0 * (o.x / o.y))
+    };
+    Vec2::new(r * theta.cos(), r * theta.sin())
+}
+
+/// Cosine-weighted hemisphere around `+z`; pdf = cos θ / π.
+pub fn sample_cosine_hemisphere(u: [f32; 2]) -> Vec3 {
+    let d = sample_concentric_disk(u);
+    let z = (1.0 - d.length_squared()).max(0.0).sqrt();
+    Vec3::new(d.x, d.y, z)
+}
+
+#[inline]
+pub fn cosine_hemisphere_pdf(cos_theta: f32) -> f32 {
+    cos_theta.max(0.0) * FRAC_1_PI
+}
+
+/// Uniform direction on the sphere; pdf = 1 / 4π.
+pub fn sample_uniform_sphere(u: [f32; 2]) -> Vec3 {
+    let z = 1.0 - 2.0 * u[0];
+    let r = (1.0 - z * z).max(0.0).sqrt();
+    let phi = 2.0 * PI * u[1];
+    Vec3::new(r * phi.cos(), r * phi.sin(), z)
+}
+
+pub const UNIFORM_SPHERE_PDF: f32 = 1.0 / (4.0 * PI);
+
+/// Uniform point in a triangle, as barycentrics `(b1, b2)` (Heitz 2019 low-distortion map).
+pub fn sample_uniform_triangle(u: [f32; 2]) -> (f32, f32) {
+    let (b0, b1);
+    if u[0] < u[1] {
+        b0 = u[0] / 2.0;
+        b1 = u[1] - b0;
+    } else {
+        b1 = u[1] / 2.0;
+        b0 = u[0] - b1;
+    }
+    (b1, 1.0 - b0 - b1)
+}
+
+/// Veach's power heuristic with β = 2.
+#[inline]
+pub fn power_heuristic(f: f32, g: f32) -> f32 {
+    let (f2, g2) = (f * f, g * g);
+    if f2.is_infinite() {
+        return 1.0;
+    }
+    if f2 + g2 == 0.0 {
+        return 0.0;
+    }
+    f2 / (f2 + g2)
+}
+
+/// Offsets a ray origin off a surface along the geometric normal, towards `dir`,
+/// scaled with the magnitude of the position (avoids self-intersection).
+#[inline]
+pub fn offset_origin(p: Vec3, ng: Vec3, dir: Vec3) -> Vec3 {
+    let eps = 1e-4 * (1.0 + p.abs().max_element());
+    let n = if ng.dot(dir) < 0.0 { -ng } else { ng };
+    p + n * eps
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn frame_is_orthonormal() {
+        for n in [Vec3::Z, -Vec3::Z, Vec3::new(0.3, -0.5, 0.8).normalize(), Vec3::X] {
+            let f = Frame::from_normal(n);
+            assert!((f.s.dot(f.t)).abs() < 1e-5 && (f.s.dot(f.n)).abs() < 1e-5);
+            assert!((f.s.cross(f.t) - f.n).length() < 1e-5);
+            let v = Vec3::new(0.1, 0.2, 0.97);
+            assert!((f.to_local(f.to_world(v)) - v).length() < 1e-5);
+        }
+    }
+
+    #[test]
+    fn cosine_sampling_stays_in_hemisphere() {
+        for i in 0..64 {
+            let u = [(i as f32 + 0.5) / 64.0, ((i * 37 % 64) as f32 + 0.5) / 64.0];
+            let d = sample_cosine_hemisphere(u);
+            assert!(d.z >= 0.0 && (d.length() - 1.0).abs() < 1e-4);
+        }
+    }
+
+    #[test]
+    fn power_heuristic_limits() {
+        assert_eq!(power_heuristic(1.0, 0.0), 1.0);
+        assert_eq!(power_heuristic(0.0, 0.0), 0.0);
+        assert!((power_heuristic(1.0, 1.0) - 0.5).abs() < 1e-6);
+    }
+}

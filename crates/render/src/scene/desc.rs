@@ -1,0 +1,267 @@
+//! The scene file schema (what the RON text deserialises into). See the
+//! [module docs](super) for the syntax and conventions.
+
+use serde::Deserialize;
+use std::collections::BTreeMap;
+
+/// `(x, y, z)`.
+pub type V3 = (f32, f32, f32);
+
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+#[serde(rename = "Scene")]
+pub struct SceneDesc {
+    pub camera: CameraDesc,
+    pub film: FilmDesc,
+    #[serde(default)]
+    pub integrator: IntegratorDesc,
+    #[serde(default)]
+    pub materials: BTreeMap<String, MaterialDesc>,
+    #[serde(default)]
+    pub shapes: Vec<ShapeDesc>,
+    #[serde(default)]
+    pub lights: Vec<LightDesc>,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
+pub enum FovAxis {
+    /// `fov` spans the image width (Mitsuba 3's default).
+    X,
+    /// `fov` spans the image height.
+    Y,
+    /// `fov` spans the shorter image side (pbrt-v4's convention).
+    Smaller,
+    /// `fov` spans the longer image side.
+    Larger,
+}
+
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CameraDesc {
+    pub from: V3,
+    pub to: V3,
+    #[serde(default = "default_up")]
+    pub up: V3,
+    /// Full field of view in degrees along `fov_axis`.
+    pub fov: f32,
+    pub fov_axis: FovAxis,
+    /// Thin-lens aperture radius in scene units; 0 = pinhole.
+    #[serde(default)]
+    pub lens_radius: f32,
+    /// Distance of the plane in focus; defaults to `|to - from|`.
+    #[serde(default)]
+    pub focus_distance: Option<f32>,
+}
+
+fn default_up() -> V3 {
+    (0.0, 1.0, 0.0)
+}
+
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct FilmDesc {
+    pub width: u32,
+    pub height: u32,
+    pub spp: u32,
+    /// PNG preview exposure in stops (the EXR is never scaled).
+    #[serde(default)]
+    pub exposure: f32,
+    /// Write per-pixel variance of the mean and sample count layers into the EXR.
+    #[serde(default)]
+    pub variance: bool,
+}
+
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct IntegratorDesc {
+    /// Maximum number of scattering events (pbrt's `maxdepth`; Mitsuba's `max_depth` is one more).
+    #[serde(default = "default_max_depth")]
+    pub max_depth: u32,
+    /// Russian roulette starts after this many scattering events.
+    #[serde(default = "default_rr_depth")]
+    pub rr_depth: u32,
+    #[serde(default)]
+    pub seed: u32,
+}
+
+fn default_max_depth() -> u32 {
+    8
+}
+fn default_rr_depth() -> u32 {
+    3
+}
+
+impl Default for IntegratorDesc {
+    fn default() -> Self {
+        IntegratorDesc { max_depth: default_max_depth(), rr_depth: default_rr_depth(), seed: 0 }
+    }
+}
+
+/// An RGB value or an image looked up by the surface UV.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub enum TextureDesc {
+    /// Linear RGB.
+    Rgb(f32, f32, f32),
+    /// PNG (decoded from sRGB) or EXR (linear), repeated; `scale` multiplies it.
+    Image {
+        path: String,
+        #[serde(default = "one3")]
+        scale: V3,
+        #[serde(default = "one2")]
+        uv_scale: (f32, f32),
+    },
+}
+
+fn one3() -> V3 {
+    (1.0, 1.0, 1.0)
+}
+fn one2() -> (f32, f32) {
+    (1.0, 1.0)
+}
+
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub enum MaterialDesc {
+    /// Lambertian reflector, on both sides of the surface.
+    Diffuse { albedo: TextureDesc },
+    /// Thin two-sided sheet: Lambertian reflection on the side it is lit from
+    /// and Lambertian transmission to the other side.
+    DiffuseTransmitter { reflectance: TextureDesc, transmittance: TextureDesc },
+    /// Invisible pass-through (delta transmission of 1); useful for emitter-only shapes.
+    Null,
+}
+
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ShapeDesc {
+    pub shape: ShapeKind,
+    pub material: String,
+    #[serde(default)]
+    pub transform: Vec<TransformOp>,
+    /// Swap the front and back side (reverses winding).
+    #[serde(default)]
+    pub flip_normals: bool,
+}
+
+fn default_segments() -> u32 {
+    64
+}
+
+/// Procedural shapes in their local frame (axis `+z`, centred on the origin).
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub enum ShapeKind {
+    /// `width × height` in the `xy` plane, front side `+z`; uv (0,0) at (−w/2, −h/2).
+    Rectangle { width: f32, height: f32 },
+    /// Disc in the `xy` plane, front `+z`.
+    Disc {
+        radius: f32,
+        #[serde(default = "default_segments")]
+        segments: u32,
+    },
+    /// Sphere centred on the origin, front side outwards; poles on `±z`.
+    Sphere {
+        radius: f32,
+        #[serde(default = "default_segments")]
+        segments: u32,
+    },
+    /// Open cylinder around `+z` from `z = 0` to `z = height`, front outwards.
+    Cylinder {
+        radius: f32,
+        height: f32,
+        #[serde(default = "default_segments")]
+        segments: u32,
+    },
+    /// Open cone frustum (a lampshade): `radius0` at `z = 0`, `radius1` at `z = height`.
+    Cone {
+        radius0: f32,
+        radius1: f32,
+        height: f32,
+        #[serde(default = "default_segments")]
+        segments: u32,
+    },
+    /// Axis-aligned box of the given size centred on the origin, front outwards.
+    Box { size: V3 },
+    /// A Wavefront OBJ file (all its objects), path relative to the scene file.
+    Obj { path: String },
+}
+
+/// One step of a transform; a list of them is applied first to last.
+#[derive(Debug, Clone, Deserialize)]
+pub enum TransformOp {
+    Translate(V3),
+    Scale(V3),
+    /// Degrees, right-handed about the axis.
+    RotateX(f32),
+    RotateY(f32),
+    RotateZ(f32),
+    Rotate {
+        axis: V3,
+        angle: f32,
+    },
+    /// Places the local origin at `from` with local `+z` pointing at `to` and `+y` towards `up`.
+    LookAt {
+        from: V3,
+        to: V3,
+        up: V3,
+    },
+    /// 16 numbers, row-major, applied to column vectors.
+    Matrix(Vec<f32>),
+}
+
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub enum LightDesc {
+    /// Isotropic point light; `intensity` in W/sr (per RGB channel).
+    Point { position: V3, intensity: V3 },
+    /// Spot light at `from` aimed at `to`; `cone_angle` is the half-angle (degrees) where it
+    /// reaches zero, smoothly falling off over the last `cone_delta` degrees (pbrt-v4).
+    Spot {
+        from: V3,
+        to: V3,
+        intensity: V3,
+        #[serde(default = "default_cone")]
+        cone_angle: f32,
+        #[serde(default = "default_cone_delta")]
+        cone_delta: f32,
+    },
+    /// Emitting rectangle (`width × height` in local `xy`, emits towards local `+z`), radiance in W/(m²·sr).
+    Rectangle {
+        width: f32,
+        height: f32,
+        radiance: V3,
+        #[serde(default)]
+        transform: Vec<TransformOp>,
+        #[serde(default)]
+        two_sided: bool,
+    },
+    /// Emitting sphere (emits outwards), radiance in W/(m²·sr).
+    Sphere {
+        center: V3,
+        radius: f32,
+        radiance: V3,
+        #[serde(default = "default_segments")]
+        segments: u32,
+    },
+    /// Constant environment radiance from every direction.
+    Constant { radiance: V3 },
+    /// Equirectangular (lat-long) EXR environment map, radiance = texel × `scale`.
+    EnvMap {
+        path: String,
+        #[serde(default = "one_f")]
+        scale: f32,
+        #[serde(default)]
+        transform: Vec<TransformOp>,
+    },
+}
+
+fn default_cone() -> f32 {
+    30.0
+}
+fn default_cone_delta() -> f32 {
+    5.0
+}
+fn one_f() -> f32 {
+    1.0
+}

@@ -1,0 +1,160 @@
+//! Scene files: what to render, in RON.
+//!
+//! # Conventions
+//! - **World space is right-handed and y-up** (Mitsuba 3's default; pbrt-v4
+//!   has no fixed up axis). Lengths are in scene units (metres, by habit).
+//! - **Shapes** are built in a local frame whose axis is `+z` (as in pbrt-v4 and
+//!   Mitsuba 3): a `Rectangle` lies in the `xy` plane facing `+z`, a `Cylinder`
+//!   runs from `z = 0` to `z = height`. A floor is therefore a rectangle with
+//!   `transform: [RotateX(-90)]`. The **front** side of a surface is the one its
+//!   normal faces (outwards for closed shapes; the OBJ winding for meshes).
+//!   Materials see which side a ray arrived from.
+//! - **Transforms** are lists applied first to last to the object
+//!   (`[Scale((2,2,2)), Translate((0,1,0))]` scales, then moves). Angles are in
+//!   degrees. Instancing is by repetition: the same OBJ path is read once and
+//!   placed as often as it is listed (geometry is flattened into one BVH).
+//! - **Camera**: `fov` is the full angle in degrees along `fov_axis`, which
+//!   must be given: `X` (image width, Mitsuba 3's default), `Y`, `Smaller`
+//!   (pbrt-v4's convention) or `Larger`. `up` defaults to `(0, 1, 0)`. A
+//!   `lens_radius > 0` gives a thin lens focused at `focus_distance`
+//!   (default `|to − from|`).
+//! - **Light units** (linear RGB, per channel): `Point`/`Spot` `intensity` in
+//!   W/sr; `Rectangle`/`Sphere` area lights and `Constant`/`EnvMap`
+//!   environments in radiance, W/(m²·sr). Area lights emit from their front
+//!   side (`two_sided: true` for both) and are black diffuse surfaces otherwise.
+//!   A `Spot`'s `cone_angle` is the half-angle where it reaches zero, with a
+//!   smooth falloff over the last `cone_delta` degrees (pbrt-v4).
+//! - **Environment maps** are equirectangular EXR files in Mitsuba 3's layout:
+//!   the top row is `+y`, `u = 0` looks along `−z`, the centre column along
+//!   `+z`; `u` increases towards `+x` at the quarter.
+//! - **Integrator**: `max_depth` is the maximum number of scattering events
+//!   (pbrt-v4's `maxdepth`; 0 shows only emitters, 1 is direct lighting;
+//!   Mitsuba 3's `max_depth` counts one more). Russian roulette starts after
+//!   `rr_depth` events.
+//! - **Film**: box reconstruction filter (see [`crate::film`]); `exposure`
+//!   affects only the PNG preview; `variance: true` adds variance and sample
+//!   count channels to the EXR.
+//! - Materials are referenced by name; an unknown name, an unknown field, or a
+//!   missing required field is an error with its location.
+//!
+//! # Syntax
+//! ```ron
+//! Scene(
+//!     camera: (from: (0, 1, 4), to: (0, 0.5, 0), fov: 40, fov_axis: X),
+//!     film: (width: 256, height: 256, spp: 64, exposure: 0, variance: true),
+//!     integrator: (max_depth: 8, rr_depth: 3, seed: 0),
+//!     materials: {
+//!         "white": Diffuse(albedo: Rgb(0.8, 0.8, 0.8)),
+//!         "checker": Diffuse(albedo: Image(path: "checker.png", uv_scale: (8, 8))),
+//!         "curtain": DiffuseTransmitter(reflectance: Rgb(0.3, 0.3, 0.3),
+//!                                       transmittance: Rgb(0.5, 0.5, 0.5)),
+//!         "invisible": Null,
+//!     },
+//!     shapes: [
+//!         (shape: Sphere(radius: 0.5), material: "white",
+//!          transform: [Translate((0, 0.5, 0))]),
+//!         (shape: Rectangle(width: 10, height: 10), material: "checker",
+//!          transform: [RotateX(-90)]),
+//!         (shape: Obj(path: "bunny.obj"), material: "white",
+//!          transform: [Scale((2, 2, 2)), RotateY(30), Translate((1, 0, 0))]),
+//!         // also: Disc(radius), Cylinder(radius, height), Cone(radius0, radius1, height),
+//!         // Box(size: (x, y, z)); curved shapes take `segments` (default 64).
+//!     ],
+//!     lights: [
+//!         Point(position: (2, 4, 2), intensity: (20, 20, 20)),
+//!         Spot(from: (0, 3, 0), to: (0, 0, 0), intensity: (10, 10, 10), cone_angle: 30, cone_delta: 5),
+//!         Rectangle(width: 1, height: 1, radiance: (5, 5, 5),
+//!                   transform: [RotateX(90), Translate((0, 3, 0))]),
+//!         Sphere(center: (-2, 2, 0), radius: 0.2, radiance: (50, 50, 50)),
+//!         Constant(radiance: (0.1, 0.1, 0.1)),
+//!         // or: EnvMap(path: "sky.exr", scale: 1.0, transform: [RotateY(90)]),
+//!     ],
+//! )
+//! ```
+//! Paths are relative to the scene file. RON comments (`//`) are allowed.
+
+pub mod desc;
+
+mod build;
+
+use crate::camera::Camera;
+use crate::error::{Error, Result};
+use crate::geometry::Accel;
+use crate::light::Light;
+use crate::material::Material;
+use desc::{CameraDesc, SceneDesc};
+use glam::Vec3;
+use std::path::Path;
+
+/// Film and integrator settings after parsing (and after any overrides).
+#[derive(Clone, Debug, PartialEq)]
+pub struct Settings {
+    pub width: u32,
+    pub height: u32,
+    pub spp: u32,
+    pub exposure: f32,
+    pub variance: bool,
+    pub max_depth: u32,
+    pub rr_depth: u32,
+    pub seed: u32,
+}
+
+/// What a scene triangle belongs to.
+#[derive(Clone, Copy, Debug)]
+pub struct Object {
+    pub material: u32,
+    /// Index into [`Scene::lights`] when the object is an area light.
+    pub light: Option<u32>,
+}
+
+/// A checked, renderable scene.
+pub struct Scene {
+    pub source: std::path::PathBuf,
+    pub camera: CameraDesc,
+    pub settings: Settings,
+    pub accel: Accel,
+    pub materials: Vec<Material>,
+    pub objects: Vec<Object>,
+    pub lights: Vec<Light>,
+    /// Index of the environment light in `lights`, if any.
+    pub env: Option<usize>,
+    /// Whether any material can pass light straight through (shadow rays then
+    /// look for the surfaces they cross instead of stopping at the first one).
+    pub has_pass_through: bool,
+}
+
+impl Scene {
+    /// Reads, parses, checks and builds a scene file.
+    pub fn load(path: &Path) -> Result<Scene> {
+        let text = std::fs::read_to_string(path)
+            .map_err(|io| Error::ReadScene { path: path.to_owned(), io })?;
+        Self::from_str(&text, path)
+    }
+
+    /// Parses scene text; `path` names it in errors and anchors relative paths.
+    pub fn from_str(text: &str, path: &Path) -> Result<Scene> {
+        let desc = parse(text, path)?;
+        build::build(&desc, path)
+    }
+
+    /// The camera for an image of `width × height` (the scene's own size unless overridden).
+    pub fn camera_for(&self, width: u32, height: u32) -> std::result::Result<Camera, String> {
+        let c = &self.camera;
+        let v = |t: (f32, f32, f32)| Vec3::new(t.0, t.1, t.2);
+        Camera::new(v(c.from), v(c.to), v(c.up), c.fov, c.fov_axis, width, height, c.lens_radius, c.focus_distance)
+            .map_err(|e| e.to_string())
+    }
+}
+
+/// Parses RON scene text into the schema, mapping errors to `file:line:col`.
+pub fn parse(text: &str, path: &Path) -> Result<SceneDesc> {
+    ron::Options::default().from_str::<SceneDesc>(text).map_err(|e| Error::Syntax {
+        file: path.to_owned(),
+        line: e.span.start.line,
+        col: e.span.start.col,
+        msg: e.code.to_string(),
+    })
+}
+
+#[cfg(test)]
+mod tests;
