@@ -113,11 +113,8 @@ impl<'a> Reader<'a> {
         match self.value(section, key) {
             None => Ok(None),
             Some((line, v)) => v.trim().parse::<T>().map(Some).map_err(|_| {
-                self.err(
-                    section,
-                    line,
-                    format!("{key}={v}: expected a number"),
-                )
+                let written = self.src.lines().nth(line - 1).unwrap_or("").split('=').next().unwrap_or(key).trim();
+                self.err(section, line, format!("{written}={v}: expected a number"))
             }),
         }
     }

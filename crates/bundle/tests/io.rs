@@ -1,0 +1,192 @@
+//! Bundle round trips and the errors a damaged or foreign bundle gives.
+
+use std::fs;
+use std::path::Path;
+
+use clothc_bundle::*;
+
+fn maps(n: u32) -> Maps {
+    let len = (n * n) as usize;
+    let mut front = SideMaps::new(len);
+    let mut back = SideMaps::new(len);
+    back.normal.iter_mut().for_each(|v| *v = [0.0, 0.0, -1.0]);
+    for k in 0..len {
+        front.height[k] = k as f32 * 1e-3;
+        front.id[k] = (k % 3) as u32;
+        front.coverage[k] = if front.id[k] == 0 { 0.0 } else { 1.0 };
+        front.k_rd[k] = [0.1, 0.2, 0.3];
+        back.height[k] = -(k as f32) * 1e-3;
+        back.ply[k] = (k % 2) as u32;
+    }
+    Maps {
+        resolution: n,
+        tile_mm: [1.0, 2.0],
+        front,
+        back,
+    }
+}
+
+fn manifest(n: u32) -> Manifest {
+    Manifest {
+        format_version: FORMAT_VERSION,
+        stage: Stage::Compile,
+        tool_version: "test".into(),
+        hash: input_hash(&[b"x"]),
+        name: "t".into(),
+        source: SourceFile {
+            name: "t.ron".into(),
+            text: "Woven()".into(),
+        },
+        draft: None,
+        resolution: n,
+        supersampling: 1,
+        tile_mm: [1.0, 2.0],
+        interlacement: vec!["X.".into(), ".X".into()],
+        yarns: vec![
+            YarnRecord {
+                id: 1,
+                kind: "warp".into(),
+                thread: 0,
+                name: "warp".into(),
+                width_mm: 0.5,
+                thickness_mm: 0.25,
+                plies: 1,
+                ply_twist_deg: 0.0,
+                effective_ply_twist_deg: 0.0,
+                ply_direction: "S".into(),
+                fiber_twist_deg: 0.0,
+                fiber_direction: "Z".into(),
+                appearance: AppearanceRecord {
+                    k_rs: [0.3; 3],
+                    k_rd: [0.5; 3],
+                    k_ts: [0.2; 3],
+                    k_td: [0.4; 3],
+                    sigma: 0.3,
+                    thickness: 2.0,
+                    w: 0.5,
+                },
+            };
+            2
+        ],
+        parts: map_parts(),
+    }
+}
+
+fn write(dir: &Path, n: u32) {
+    write_map_bundle(dir, &manifest(n), &maps(n)).unwrap();
+}
+
+#[test]
+fn round_trip_is_exact_and_bytes_are_repeatable() {
+    let t = tempfile::tempdir().unwrap();
+    let d = t.path().join("a.bundle");
+    write(&d, 8);
+    let (m, mp) = read_map_bundle(&d).unwrap();
+    assert_eq!(m, manifest(8));
+    assert_eq!(mp, maps(8));
+    let d2 = t.path().join("b.bundle");
+    write(&d2, 8);
+    assert_eq!(fs::read(d.join("maps.exr")).unwrap(), fs::read(d2.join("maps.exr")).unwrap());
+    // Rewriting in place replaces the old bundle and leaves no temporary directory.
+    write(&d, 8);
+    let names: Vec<String> = fs::read_dir(t.path()).unwrap().map(|e| e.unwrap().file_name().to_string_lossy().into()).collect();
+    assert_eq!(names.len(), 2, "{names:?}");
+}
+
+fn err(dir: &Path) -> String {
+    read_map_bundle(dir).unwrap_err().to_string()
+}
+
+#[test]
+fn missing_and_foreign_bundles_say_so() {
+    let t = tempfile::tempdir().unwrap();
+    assert!(err(&t.path().join("nope.bundle")).contains("not a clothc bundle: no such directory"));
+    let f = t.path().join("file.bundle");
+    fs::write(&f, "x").unwrap();
+    assert!(err(&f).contains("it is a file"));
+    let d = t.path().join("d.bundle");
+    write(&d, 4);
+    fs::write(d.join("maps.exr"), b"P6 4 4 255 not an exr").unwrap();
+    let e = err(&d);
+    assert!(e.contains("maps.exr") && e.contains("not an OpenEXR file"), "{e}");
+}
+
+#[test]
+fn truncated_exr_says_so() {
+    let t = tempfile::tempdir().unwrap();
+    let d = t.path().join("d.bundle");
+    write(&d, 16);
+    let bytes = fs::read(d.join("maps.exr")).unwrap();
+    fs::write(d.join("maps.exr"), &bytes[..bytes.len() / 2]).unwrap();
+    let e = err(&d);
+    assert!(e.contains("truncated or corrupt"), "{e}");
+}
+
+#[test]
+fn newer_and_older_format_versions_are_refused_with_advice() {
+    let t = tempfile::tempdir().unwrap();
+    let d = t.path().join("d.bundle");
+    write(&d, 4);
+    let text = fs::read_to_string(d.join("manifest.ron")).unwrap();
+    fs::write(d.join("manifest.ron"), text.replace("format_version: 1,", "format_version: 9,")).unwrap();
+    let e = err(&d);
+    assert!(e.contains("format version 9 is newer"), "{e}");
+    fs::write(d.join("manifest.ron"), text.replace("format_version: 1,", "format_version: 0,")).unwrap();
+    assert!(err(&d).contains("older"), "{}", err(&d));
+}
+
+#[test]
+fn malformed_manifest_names_line_and_column() {
+    let t = tempfile::tempdir().unwrap();
+    let d = t.path().join("d.bundle");
+    write(&d, 4);
+    let text = fs::read_to_string(d.join("manifest.ron")).unwrap();
+    fs::write(d.join("manifest.ron"), text.replace("resolution: 4,", "resolution: four,")).unwrap();
+    let e = err(&d);
+    assert!(e.contains("malformed manifest at line"), "{e}");
+}
+
+#[test]
+fn size_mismatch_missing_part_and_bad_values_are_reported() {
+    let t = tempfile::tempdir().unwrap();
+    let d = t.path().join("d.bundle");
+    // Maps of 8 texels under a manifest that says 4.
+    write_map_bundle(&d, &manifest(4), &maps(8)).unwrap();
+    let e = err(&d);
+    assert!(e.contains("8×8 texels, but the manifest says 4×4"), "{e}");
+
+    let mut bad = maps(4);
+    bad.front.height[5] = f32::NAN;
+    write_map_bundle(&d, &manifest(4), &bad).unwrap();
+    let e = err(&d);
+    assert!(e.contains("front.height") && e.contains("non-finite") && e.contains("texel (1, 1)"), "{e}");
+
+    let mut bad = maps(4);
+    bad.back.normal[2] = [0.0, 0.0, -2.0];
+    write_map_bundle(&d, &manifest(4), &bad).unwrap();
+    assert!(err(&d).contains("back.normal"), "{}", err(&d));
+
+    let mut bad = maps(4);
+    bad.front.id[0] = 7;
+    write_map_bundle(&d, &manifest(4), &bad).unwrap();
+    assert!(err(&d).contains("id 7"), "{}", err(&d));
+}
+
+#[test]
+fn failed_write_leaves_nothing_behind() {
+    let t = tempfile::tempdir().unwrap();
+    let d = t.path().join("d.bundle");
+    let r = write_dir_atomically(&d, |tmp| {
+        fs::write(tmp.join("half"), "x").unwrap();
+        Err(BundleError::Io {
+            path: "x".into(),
+            message: "interrupted".into(),
+        })
+    });
+    assert!(r.is_err());
+    assert_eq!(fs::read_dir(t.path()).unwrap().count(), 0, "no partial bundle or temp dir");
+    // An existing bundle survives a failed rewrite.
+    write(&d, 4);
+    let _ = write_dir_atomically(&d, |_| Err(BundleError::Io { path: "x".into(), message: "boom".into() }));
+    assert!(read_map_bundle(&d).is_ok());
+}
