@@ -13,19 +13,32 @@ fn clothc(dir: &Path, args: &[&str]) -> Output {
 }
 
 fn repo() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("../..").canonicalize().unwrap()
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../..")
+        .canonicalize()
+        .unwrap()
 }
 
 /// Runs a compile that must fail; returns stderr after checking the exit status, that nothing
 /// panicked and that no bundle or temporary directory was left.
 fn fails(dir: &Path, args: &[&str]) -> String {
-    let before: Vec<_> = std::fs::read_dir(dir).unwrap().map(|e| e.unwrap().file_name()).collect();
+    let before: Vec<_> = std::fs::read_dir(dir)
+        .unwrap()
+        .map(|e| e.unwrap().file_name())
+        .collect();
     let out = clothc(dir, args);
     let err = String::from_utf8_lossy(&out.stderr).to_string();
-    assert_eq!(out.status.code(), Some(1), "exit status for {args:?}: {err}");
+    assert_eq!(
+        out.status.code(),
+        Some(1),
+        "exit status for {args:?}: {err}"
+    );
     assert!(!err.contains("panicked"), "{err}");
     assert!(err.starts_with("error: "), "{err}");
-    let after: Vec<_> = std::fs::read_dir(dir).unwrap().map(|e| e.unwrap().file_name()).collect();
+    let after: Vec<_> = std::fs::read_dir(dir)
+        .unwrap()
+        .map(|e| e.unwrap().file_name())
+        .collect();
     assert_eq!(before, after, "a failed compile left files behind");
     err
 }
@@ -43,7 +56,10 @@ fn malformed_ron_names_file_line_column_and_what_was_expected() {
     assert!(e.contains("p.ron:2:26"), "{e}");
     assert!(e.contains("weave"), "field named: {e}");
     assert!(e.to_lowercase().contains("expected"), "{e}");
-    assert!(e.contains("| ") && e.contains('^'), "source line shown: {e}");
+    assert!(
+        e.contains("| ") && e.contains('^'),
+        "source line shown: {e}"
+    );
 }
 
 #[test]
@@ -51,26 +67,72 @@ fn unknown_fields_and_variants_list_the_choices() {
     let t = tempfile::tempdir().unwrap();
     let p = pattern(t.path(), "Woven(\n  warp: (plys: 3),\n)\n");
     let e = fails(t.path(), &["compile", p]);
-    assert!(e.contains("p.ron:2:") && e.contains("unknown field `plys`") && e.contains("`plies`"), "{e}");
+    assert!(
+        e.contains("p.ron:2:") && e.contains("unknown field `plys`") && e.contains("`plies`"),
+        "{e}"
+    );
     let p = pattern(t.path(), "Woven(weave: Herringbone)");
     let e = fails(t.path(), &["compile", p]);
-    assert!(e.contains("unknown variant `Herringbone`") && e.contains("`Twill`"), "{e}");
+    assert!(
+        e.contains("unknown variant `Herringbone`") && e.contains("`Twill`"),
+        "{e}"
+    );
 }
 
 #[test]
 fn out_of_range_values_name_parameter_value_and_range() {
     let t = tempfile::tempdir().unwrap();
     let cases = [
-        ("Woven(warp: (plies: 0))", "warp.plies: 0 is out of range", "[1, 8]"),
-        ("Woven(weft: (plies: 9))", "weft.plies: 9 is out of range", "[1, 8]"),
-        ("Woven(warp: (ply_twist: 90.0))", "warp.ply_twist: 90 is out of range", "[0, 90)"),
-        ("Woven(warp: (fiber_twist: -5.0))", "warp.fiber_twist: -5 is out of range", "[0, 90)"),
-        ("Woven(warp: (width: -0.2))", "warp.width: -0.2 is out of range", "(0,"),
-        ("Woven(output: (resolution: 0))", "output.resolution: 0 is out of range", "[1, 16384]"),
-        ("Woven(output: (resolution: 20000))", "output.resolution: 20000 is out of range", "[1, 16384]"),
-        ("Woven(output: (supersampling: 3))", "supersampling must be a perfect square", "1, 4, 9"),
-        ("Woven(warp: (appearance: (sigma: 0.0)))", "warp.appearance.sigma: 0 is out of range", "(0, 1]"),
-        ("Woven(weave: Satin(shafts: 6, step: 2))", "satin step 2 does not work with 6 shafts", "share no factor"),
+        (
+            "Woven(warp: (plies: 0))",
+            "warp.plies: 0 is out of range",
+            "[1, 8]",
+        ),
+        (
+            "Woven(weft: (plies: 9))",
+            "weft.plies: 9 is out of range",
+            "[1, 8]",
+        ),
+        (
+            "Woven(warp: (ply_twist: 90.0))",
+            "warp.ply_twist: 90 is out of range",
+            "[0, 90)",
+        ),
+        (
+            "Woven(warp: (fiber_twist: -5.0))",
+            "warp.fiber_twist: -5 is out of range",
+            "[0, 90)",
+        ),
+        (
+            "Woven(warp: (width: -0.2))",
+            "warp.width: -0.2 is out of range",
+            "(0,",
+        ),
+        (
+            "Woven(output: (resolution: 0))",
+            "output.resolution: 0 is out of range",
+            "[1, 16384]",
+        ),
+        (
+            "Woven(output: (resolution: 20000))",
+            "output.resolution: 20000 is out of range",
+            "[1, 16384]",
+        ),
+        (
+            "Woven(output: (supersampling: 3))",
+            "supersampling must be a perfect square",
+            "1, 4, 9",
+        ),
+        (
+            "Woven(warp: (appearance: (sigma: 0.0)))",
+            "warp.appearance.sigma: 0 is out of range",
+            "(0, 1]",
+        ),
+        (
+            "Woven(weave: Satin(shafts: 6, step: 2))",
+            "satin step 2 does not work with 6 shafts",
+            "share no factor",
+        ),
     ];
     for (src, msg, range) in cases {
         let p = pattern(t.path(), src);
@@ -83,10 +145,16 @@ fn out_of_range_values_name_parameter_value_and_range() {
 #[test]
 fn yarns_wider_than_their_spacing_allows_are_refused() {
     let t = tempfile::tempdir().unwrap();
-    let p = pattern(t.path(), "Woven(\n  warp: (spacing: Pitch(0.5), width: 0.6),\n)");
+    let p = pattern(
+        t.path(),
+        "Woven(\n  warp: (spacing: Pitch(0.5), width: 0.6),\n)",
+    );
     let e = fails(t.path(), &["compile", p]);
     assert!(e.contains("p.ron:2:") && e.contains("warp.width"), "{e}");
-    assert!(e.contains("0.6 mm is wider than its spacing allows") && e.contains("pitch of 0.5 mm"), "{e}");
+    assert!(
+        e.contains("0.6 mm is wider than its spacing allows") && e.contains("pitch of 0.5 mm"),
+        "{e}"
+    );
 }
 
 #[test]
@@ -94,7 +162,10 @@ fn bad_command_line_overrides_are_refused() {
     let t = tempfile::tempdir().unwrap();
     let p = pattern(t.path(), "Woven()");
     let e = fails(t.path(), &["compile", p, "--resolution", "0"]);
-    assert!(e.contains("--resolution: 0 is out of range") && e.contains("[1, 16384]"), "{e}");
+    assert!(
+        e.contains("--resolution: 0 is out of range") && e.contains("[1, 16384]"),
+        "{e}"
+    );
     let e = fails(t.path(), &["compile", p, "--resolution", "16385"]);
     assert!(e.contains("16385 is out of range"), "{e}");
     let e = fails(t.path(), &["compile", p, "--supersampling", "5"]);
@@ -105,25 +176,50 @@ fn bad_command_line_overrides_are_refused() {
 fn malformed_wif_names_section_and_line() {
     let t = tempfile::tempdir().unwrap();
     let good = std::fs::read_to_string(repo().join("tests/wif/54235plain.wif")).unwrap();
-    std::fs::write(t.path().join("d.wif"), good.replace("[TREADLING]\n1=1", "[TREADLING]\n1=7")).unwrap();
+    std::fs::write(
+        t.path().join("d.wif"),
+        good.replace("[TREADLING]\n1=1", "[TREADLING]\n1=7"),
+    )
+    .unwrap();
     let e = fails(t.path(), &["compile", "d.wif"]);
-    assert!(e.contains("d.wif:") && e.contains("[TREADLING]") && e.contains("treadle 7"), "{e}");
+    assert!(
+        e.contains("d.wif:") && e.contains("[TREADLING]") && e.contains("treadle 7"),
+        "{e}"
+    );
     let line = good.lines().position(|l| l == "[TREADLING]").unwrap() + 2;
     assert!(e.contains(&format!("d.wif:{line}:")), "line {line}: {e}");
-    std::fs::write(t.path().join("e.wif"), "[WIF]\nVersion=1.1\n[WEAVING]\nShafts=two\n").unwrap();
+    std::fs::write(
+        t.path().join("e.wif"),
+        "[WIF]\nVersion=1.1\n[WEAVING]\nShafts=two\n",
+    )
+    .unwrap();
     let e = fails(t.path(), &["compile", "e.wif"]);
-    assert!(e.contains("e.wif:4:") && e.contains("[WEAVING]") && e.contains("Shafts=two: expected a number"), "{e}");
+    assert!(
+        e.contains("e.wif:4:")
+            && e.contains("[WEAVING]")
+            && e.contains("Shafts=two: expected a number"),
+        "{e}"
+    );
 }
 
 #[test]
 fn missing_files_are_named() {
     let t = tempfile::tempdir().unwrap();
     let e = fails(t.path(), &["compile", "nowhere.ron"]);
-    assert!(e.contains("nowhere.ron: cannot read the file: no such file"), "{e}");
+    assert!(
+        e.contains("nowhere.ron: cannot read the file: no such file"),
+        "{e}"
+    );
     let p = pattern(t.path(), "Woven(\n  draft: Wif(\"drafts/none.wif\"),\n)");
     let e = fails(t.path(), &["compile", p]);
-    assert!(e.contains("none.wif: cannot read the file: no such file"), "{e}");
-    assert!(e.contains("p.ron:2:") && e.contains("referenced here"), "{e}");
+    assert!(
+        e.contains("none.wif: cannot read the file: no such file"),
+        "{e}"
+    );
+    assert!(
+        e.contains("p.ron:2:") && e.contains("referenced here"),
+        "{e}"
+    );
     let e = fails(t.path(), &["inspect", "no.bundle"]);
     assert!(e.contains("not a clothc bundle"), "{e}");
 }
@@ -131,7 +227,10 @@ fn missing_files_are_named() {
 #[test]
 fn compile_caches_by_content_hash_and_inspect_and_preview_work() {
     let t = tempfile::tempdir().unwrap();
-    let p = pattern(t.path(), "Woven(weave: Twill(over: 2, under: 1), output: (resolution: 32))");
+    let p = pattern(
+        t.path(),
+        "Woven(weave: Twill(over: 2, under: 1), output: (resolution: 32))",
+    );
     let run = |args: &[&str]| {
         let o = clothc(t.path(), args);
         assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
@@ -143,10 +242,21 @@ fn compile_caches_by_content_hash_and_inspect_and_preview_work() {
     assert!(second.starts_with("up to date"), "{second}");
     assert!(run(&["compile", p, "-o", "t.bundle", "--force"]).starts_with("compiled "));
     assert!(run(&["compile", p, "-o", "t.bundle", "--resolution", "16"]).starts_with("compiled "));
-    pattern(t.path(), "Woven(weave: Twill(over: 2, under: 1), output: (resolution: 16), warp: (plies: 2))");
-    assert!(run(&["compile", p, "-o", "t.bundle", "--resolution", "16"]).starts_with("compiled "), "an edit rebuilds");
+    pattern(
+        t.path(),
+        "Woven(weave: Twill(over: 2, under: 1), output: (resolution: 16), warp: (plies: 2))",
+    );
+    assert!(
+        run(&["compile", p, "-o", "t.bundle", "--resolution", "16"]).starts_with("compiled "),
+        "an edit rebuilds"
+    );
     let info = run(&["inspect", "t.bundle"]);
-    assert!(info.contains("resolution 16×16") && info.contains("front.tangent") && info.contains("2 plies"), "{info}");
+    assert!(
+        info.contains("resolution 16×16")
+            && info.contains("front.tangent")
+            && info.contains("2 plies"),
+        "{info}"
+    );
     let sheet = run(&["preview", "t.bundle", "-o", "sheet.png"]);
     assert!(sheet.contains("sheet.png"), "{sheet}");
     let png = std::fs::read(t.path().join("sheet.png")).unwrap();

@@ -99,13 +99,24 @@ fn compiled_maps_match_the_goldens() {
                     continue;
                 }
                 for (c, (x, y)) in ca.iter().zip(&cb).enumerate() {
-                    let worst = x.iter().zip(y).map(|(p, q)| (p - q).abs()).fold(0.0f32, f32::max);
+                    let worst = x
+                        .iter()
+                        .zip(y)
+                        .map(|(p, q)| (p - q).abs())
+                        .fold(0.0f32, f32::max);
                     if worst > tolerance(q) {
-                        failures.push(format!("{name} {side}.{q}[{c}]: max difference {worst} > {}", tolerance(q)));
+                        failures.push(format!(
+                            "{name} {side}.{q}[{c}]: max difference {worst} > {}",
+                            tolerance(q)
+                        ));
                     }
                 }
             }
         }
     }
-    assert!(failures.is_empty(), "golden mismatches (after an intended change, re-bless and look at the sheets):\n{}", failures.join("\n"));
+    assert!(
+        failures.is_empty(),
+        "golden mismatches (after an intended change, re-bless and look at the sheets):\n{}",
+        failures.join("\n")
+    );
 }

@@ -16,8 +16,8 @@
 //! | --- | --- |
 //! | delta | `tau(wo) = (1 − c) + c exp(−T Λo)` |
 //! | specular (lands in R or T) | `c (mean k_rs + mean k_ts) / 2 · (1 − exp(−T Λo))` |
-//! | diffuse reflection | `c mean k_rd (w (1 + |np·ns|) / 2 + 1 − w)` (exact) |
-//! | diffuse transmission | `c mean k_td (w (1 + |np·ns|) / 2 + 1 − w)` (exact) |
+//! | diffuse reflection | `c mean k_rd (w (1 + abs(np·ns)) / 2 + 1 − w)` (exact) |
+//! | diffuse transmission | `c mean k_td (w (1 + abs(np·ns)) / 2 + 1 − w)` (exact) |
 //!
 //! `P_lobe = A_lobe / ΣA`. Every lobe that can be non-zero has `P > 0`, so the sampler
 //! alone is unbiased. [`ClothBsdf::pdf`] is the full mixture

@@ -48,7 +48,10 @@ pub fn write_maps(path: &Path, maps: &Maps) -> Result<(), BundleError> {
             ));
         }
     }
-    let image = Image::from_layers(ImageAttributes::new(IntegerBounds::from_dimensions(size)), layers);
+    let image = Image::from_layers(
+        ImageAttributes::new(IntegerBounds::from_dimensions(size)),
+        layers,
+    );
     image
         .write()
         .to_file(path)
@@ -94,8 +97,8 @@ pub fn read_maps(path: &Path, resolution: u32, tile_mm: [f32; 2]) -> Result<Maps
 
 /// A whole multi-part EXR, with a clear error for foreign, truncated or corrupt files.
 pub fn read_exr(path: &Path) -> Result<FlatImage, BundleError> {
-    let head = std::fs::read(path)
-        .map_err(|e| BundleError::io(path, format!("cannot read: {e}")))?;
+    let head =
+        std::fs::read(path).map_err(|e| BundleError::io(path, format!("cannot read: {e}")))?;
     if head.len() < 4 || head[..4] != EXR_MAGIC {
         return Err(BundleError::invalid(
             path,
@@ -110,7 +113,12 @@ pub fn read_exr(path: &Path) -> Result<FlatImage, BundleError> {
         .all_attributes()
         .non_parallel()
         .from_buffered(std::io::Cursor::new(head))
-        .map_err(|e| BundleError::invalid(path, format!("the OpenEXR file is truncated or corrupt: {e}")))
+        .map_err(|e| {
+            BundleError::invalid(
+                path,
+                format!("the OpenEXR file is truncated or corrupt: {e}"),
+            )
+        })
 }
 
 /// The planar f32 channels of a named part, in the order `names` gives them.
@@ -138,7 +146,7 @@ pub fn part_channels(
                 .channel_data
                 .list
                 .iter()
-                .find(|c| c.name == Text::from(*name))
+                .find(|c| c.name.eq(name))
                 .map(|c| c.sample_data.values_as_f32().collect())
                 .ok_or_else(|| {
                     BundleError::invalid(path, format!("part {part} has no channel {name}"))
@@ -155,7 +163,14 @@ fn find_part<'a>(
     image
         .layer_data
         .iter()
-        .find(|l| l.attributes.layer_name.as_ref().map(|t| t.to_string()).as_deref() == Some(part))
+        .find(|l| {
+            l.attributes
+                .layer_name
+                .as_ref()
+                .map(|t| t.to_string())
+                .as_deref()
+                == Some(part)
+        })
         .ok_or_else(|| BundleError::invalid(path, format!("part {part} is missing")))
 }
 

@@ -30,11 +30,24 @@ pub enum BundleError {
     #[error("{path}: not a clothc bundle: {reason}")]
     NotABundle { path: String, reason: String },
     #[error("{path}: bundle format version {found} is newer than this clothc reads (up to {supported}); rebuild it or update clothc")]
-    NewerFormat { path: String, found: u32, supported: u32 },
+    NewerFormat {
+        path: String,
+        found: u32,
+        supported: u32,
+    },
     #[error("{path}: bundle format version {found} is older than this clothc reads ({supported}); rebuild it with --force")]
-    OlderFormat { path: String, found: u32, supported: u32 },
+    OlderFormat {
+        path: String,
+        found: u32,
+        supported: u32,
+    },
     #[error("{path}: malformed manifest at line {line}, column {col}: {message}")]
-    Manifest { path: String, line: usize, col: usize, message: String },
+    Manifest {
+        path: String,
+        line: usize,
+        col: usize,
+        message: String,
+    },
     #[error("{path}: {message}")]
     Invalid { path: String, message: String },
 }
@@ -76,7 +89,12 @@ pub fn map_parts() -> Vec<PartRecord> {
             parts.push(PartRecord {
                 name: format!("{side}.{q}"),
                 channels: ch.iter().map(|c| c.to_string()).collect(),
-                sample_type: if matches!(*q, "id" | "ply") { "U32" } else { "F32" }.into(),
+                sample_type: if matches!(*q, "id" | "ply") {
+                    "U32"
+                } else {
+                    "F32"
+                }
+                .into(),
             });
         }
     }
@@ -164,7 +182,10 @@ pub fn read_manifest(dir: &Path) -> Result<Manifest, BundleError> {
     if header.stage != Stage::Compile {
         return Err(BundleError::invalid(
             &path,
-            format!("this is a {:?} bundle, but a compiled map bundle was expected", header.stage),
+            format!(
+                "this is a {:?} bundle, but a compiled map bundle was expected",
+                header.stage
+            ),
         ));
     }
     ron::from_str(&text).map_err(|e| BundleError::Manifest {
@@ -219,7 +240,11 @@ pub fn validate_maps(path: &Path, maps: &Maps, yarn_count: usize) -> Result<(), 
                 if let Some(k) = ch.iter().position(|v| !v.is_finite()) {
                     return Err(BundleError::invalid(
                         path,
-                        format!("part {side}.{q}, channel {c}: non-finite value {} at {}", ch[k], at(k)),
+                        format!(
+                            "part {side}.{q}, channel {c}: non-finite value {} at {}",
+                            ch[k],
+                            at(k)
+                        ),
                     ));
                 }
             }
@@ -231,7 +256,11 @@ pub fn validate_maps(path: &Path, maps: &Maps, yarn_count: usize) -> Result<(), 
             }) {
                 return Err(BundleError::invalid(
                     path,
-                    format!("part {side}.{q}: vector {:?} at {} is not unit length", v[k], at(k)),
+                    format!(
+                        "part {side}.{q}: vector {:?} at {} is not unit length",
+                        v[k],
+                        at(k)
+                    ),
                 ));
             }
         }
@@ -248,7 +277,11 @@ pub fn validate_maps(path: &Path, maps: &Maps, yarn_count: usize) -> Result<(), 
         if let Some(k) = s.coverage.iter().position(|c| !(0.0..=1.0).contains(c)) {
             return Err(BundleError::invalid(
                 path,
-                format!("part {side}.coverage: {} at {} is outside [0, 1]", s.coverage[k], at(k)),
+                format!(
+                    "part {side}.coverage: {} at {} is outside [0, 1]",
+                    s.coverage[k],
+                    at(k)
+                ),
             ));
         }
     }

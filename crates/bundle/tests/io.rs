@@ -86,10 +86,16 @@ fn round_trip_is_exact_and_bytes_are_repeatable() {
     assert_eq!(mp, maps(8));
     let d2 = t.path().join("b.bundle");
     write(&d2, 8);
-    assert_eq!(fs::read(d.join("maps.exr")).unwrap(), fs::read(d2.join("maps.exr")).unwrap());
+    assert_eq!(
+        fs::read(d.join("maps.exr")).unwrap(),
+        fs::read(d2.join("maps.exr")).unwrap()
+    );
     // Rewriting in place replaces the old bundle and leaves no temporary directory.
     write(&d, 8);
-    let names: Vec<String> = fs::read_dir(t.path()).unwrap().map(|e| e.unwrap().file_name().to_string_lossy().into()).collect();
+    let names: Vec<String> = fs::read_dir(t.path())
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into())
+        .collect();
     assert_eq!(names.len(), 2, "{names:?}");
 }
 
@@ -108,7 +114,10 @@ fn missing_and_foreign_bundles_say_so() {
     write(&d, 4);
     fs::write(d.join("maps.exr"), b"P6 4 4 255 not an exr").unwrap();
     let e = err(&d);
-    assert!(e.contains("maps.exr") && e.contains("not an OpenEXR file"), "{e}");
+    assert!(
+        e.contains("maps.exr") && e.contains("not an OpenEXR file"),
+        "{e}"
+    );
 }
 
 #[test]
@@ -128,10 +137,18 @@ fn newer_and_older_format_versions_are_refused_with_advice() {
     let d = t.path().join("d.bundle");
     write(&d, 4);
     let text = fs::read_to_string(d.join("manifest.ron")).unwrap();
-    fs::write(d.join("manifest.ron"), text.replace("format_version: 1,", "format_version: 9,")).unwrap();
+    fs::write(
+        d.join("manifest.ron"),
+        text.replace("format_version: 1,", "format_version: 9,"),
+    )
+    .unwrap();
     let e = err(&d);
     assert!(e.contains("format version 9 is newer"), "{e}");
-    fs::write(d.join("manifest.ron"), text.replace("format_version: 1,", "format_version: 0,")).unwrap();
+    fs::write(
+        d.join("manifest.ron"),
+        text.replace("format_version: 1,", "format_version: 0,"),
+    )
+    .unwrap();
     assert!(err(&d).contains("older"), "{}", err(&d));
 }
 
@@ -141,7 +158,11 @@ fn malformed_manifest_names_line_and_column() {
     let d = t.path().join("d.bundle");
     write(&d, 4);
     let text = fs::read_to_string(d.join("manifest.ron")).unwrap();
-    fs::write(d.join("manifest.ron"), text.replace("resolution: 4,", "resolution: four,")).unwrap();
+    fs::write(
+        d.join("manifest.ron"),
+        text.replace("resolution: 4,", "resolution: four,"),
+    )
+    .unwrap();
     let e = err(&d);
     assert!(e.contains("malformed manifest at line"), "{e}");
 }
@@ -159,7 +180,10 @@ fn size_mismatch_missing_part_and_bad_values_are_reported() {
     bad.front.height[5] = f32::NAN;
     write_map_bundle(&d, &manifest(4), &bad).unwrap();
     let e = err(&d);
-    assert!(e.contains("front.height") && e.contains("non-finite") && e.contains("texel (1, 1)"), "{e}");
+    assert!(
+        e.contains("front.height") && e.contains("non-finite") && e.contains("texel (1, 1)"),
+        "{e}"
+    );
 
     let mut bad = maps(4);
     bad.back.normal[2] = [0.0, 0.0, -2.0];
@@ -184,9 +208,18 @@ fn failed_write_leaves_nothing_behind() {
         })
     });
     assert!(r.is_err());
-    assert_eq!(fs::read_dir(t.path()).unwrap().count(), 0, "no partial bundle or temp dir");
+    assert_eq!(
+        fs::read_dir(t.path()).unwrap().count(),
+        0,
+        "no partial bundle or temp dir"
+    );
     // An existing bundle survives a failed rewrite.
     write(&d, 4);
-    let _ = write_dir_atomically(&d, |_| Err(BundleError::Io { path: "x".into(), message: "boom".into() }));
+    let _ = write_dir_atomically(&d, |_| {
+        Err(BundleError::Io {
+            path: "x".into(),
+            message: "boom".into(),
+        })
+    });
     assert!(read_map_bundle(&d).is_ok());
 }

@@ -13,7 +13,10 @@ fn main() {
 
 fn twill() -> clothc_pattern::Fabric {
     let p = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../patterns/twill-2-2.ron");
-    load(&p).expect("pattern loads").lower().expect("pattern lowers")
+    load(&p)
+        .expect("pattern loads")
+        .lower()
+        .expect("pattern lowers")
 }
 
 #[divan::bench(sample_count = 5, sample_size = 1, args = [256, 512, 1024])]

@@ -9,6 +9,9 @@
 //!
 //! [`load`] runs 1, [`Loaded::lower`] runs 2, and [`raster::rasterise`] runs 3.
 
+// Diagnostics are large (they carry the source line) but only travel on the error path.
+#![allow(clippy::result_large_err)]
+
 pub mod error;
 pub mod fabric;
 pub mod parse;
@@ -79,7 +82,11 @@ pub fn load_str(text: &str, name: &str, base: &Path) -> Result<Loaded, PatternEr
     let PatternSpec::Woven(w) = &spec;
     let draft = match &w.weave {
         spec::Weave::Wif(rel) => {
-            let p = if Path::new(rel).is_absolute() { PathBuf::from(rel) } else { base.join(rel) };
+            let p = if Path::new(rel).is_absolute() {
+                PathBuf::from(rel)
+            } else {
+                base.join(rel)
+            };
             let dname = p.display().to_string();
             let dtext = read_text(&p, &dname).map_err(|mut e| {
                 if let Some((l, c)) = parse::locate_field(text, &["weave"])
@@ -120,7 +127,10 @@ fn read_text(path: &Path, name: &str) -> Result<String, PatternError> {
             std::io::ErrorKind::InvalidData => "not UTF-8 text".to_string(),
             _ => e.to_string(),
         };
-        PatternError::one(Diagnostic::new(name, format!("cannot read the file: {why}")))
+        PatternError::one(Diagnostic::new(
+            name,
+            format!("cannot read the file: {why}"),
+        ))
     })
 }
 

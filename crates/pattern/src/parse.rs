@@ -20,7 +20,11 @@ pub fn parse_pattern(src: &str, file: &str) -> Result<PatternSpec, PatternError>
         Ok(s) => s,
         Err(e) => {
             let path = e.path().to_string();
-            let path = path.strip_prefix("Woven").unwrap_or(&path).trim_start_matches('.').to_string();
+            let path = path
+                .strip_prefix("Woven")
+                .unwrap_or(&path)
+                .trim_start_matches('.')
+                .to_string();
             let inner = e.into_inner();
             let spanned = de.span_error(inner);
             let msg = describe(&spanned.code);
@@ -48,7 +52,9 @@ pub fn parse_pattern(src: &str, file: &str) -> Result<PatternSpec, PatternError>
 fn describe(code: &ron::Error) -> String {
     match code {
         ron::Error::Message(m) => m.clone(),
-        ron::Error::NoSuchEnumVariant { expected, found, .. } => format!(
+        ron::Error::NoSuchEnumVariant {
+            expected, found, ..
+        } => format!(
             "unknown variant `{found}`, expected one of {}",
             list(expected)
         ),

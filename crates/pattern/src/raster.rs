@@ -111,7 +111,11 @@ struct Hit {
 
 /// Rasterises a fabric. `progress` is called with the number of texel rows finished since the
 /// last call; it may be called from several threads.
-pub fn rasterise(fabric: &Fabric, settings: RasterSettings, progress: &(dyn Fn(usize) + Sync)) -> Maps {
+pub fn rasterise(
+    fabric: &Fabric,
+    settings: RasterSettings,
+    progress: &(dyn Fn(usize) + Sync),
+) -> Maps {
     let n = settings.resolution as usize;
     let ss = (settings.supersampling as f64).sqrt().round().max(1.0) as usize;
     let segs = build_segments(fabric);
@@ -164,8 +168,6 @@ pub fn rasterise(fabric: &Fabric, settings: RasterSettings, progress: &(dyn Fn(u
 #[derive(Debug, Clone, Copy)]
 struct Texel {
     hits: u32,
-    /// Yarn and normal of each hit (at most 64 samples per texel).
-    hit_yarns: [(u32, DVec3); 64],
     samples: u32,
     height_sum: f64,
     normal_sum: DVec3,
@@ -181,7 +183,10 @@ fn store(m: &mut SideMaps, k: usize, t: Texel, fabric: &Fabric, gap_height: f64)
         m.height[k] = gap_height as f32;
         return;
     }
-    let nrm = t.normal_sum.try_normalize().unwrap_or(DVec3::new(0.0, 0.0, t.normal_sum.z.signum()));
+    let nrm = t
+        .normal_sum
+        .try_normalize()
+        .unwrap_or(DVec3::new(0.0, 0.0, t.normal_sum.z.signum()));
     let tan = orthogonalise(t.tangent, nrm);
     let y = &fabric.yarns[t.yarn as usize];
     let a = y.appearance;
@@ -220,7 +225,6 @@ impl Ctx<'_> {
         let ss = self.ss;
         let mut front = Texel {
             hits: 0,
-            hit_yarns: [(0, DVec3::ZERO); 64],
             samples: (ss * ss) as u32,
             height_sum: 0.0,
             normal_sum: DVec3::ZERO,
@@ -231,6 +235,9 @@ impl Ctx<'_> {
         let mut back = front;
         let mut best_front = (f64::INFINITY, None);
         let mut best_back = (f64::INFINITY, None);
+        // Yarn and normal of every hit, per side (at most 64 samples per texel).
+        let mut hits_front = [(0u32, DVec3::ZERO); 64];
+        let mut hits_back = [(0u32, DVec3::ZERO); 64];
         for sy in 0..ss {
             for sx in 0..ss {
                 let fu = (sx as f64 + 0.5) / ss as f64;
@@ -240,14 +247,14 @@ impl Ctx<'_> {
                 let p = DVec2::new(u * tile.x, v * tile.y);
                 let centre_dist = (fu - 0.5).powi(2) + (fv - 0.5).powi(2);
                 let (top, bottom) = self.query(p);
-                for (hit, sign, acc, best) in [
-                    (top, 1.0, &mut front, &mut best_front),
-                    (bottom, -1.0, &mut back, &mut best_back),
+                for (hit, sign, acc, best, list) in [
+                    (top, 1.0, &mut front, &mut best_front, &mut hits_front),
+                    (bottom, -1.0, &mut back, &mut best_back, &mut hits_back),
                 ] {
                     let Some(hit) = hit else { continue };
                     let (nrm, ply) = self.shade(&hit, sign);
                     let yarn = self.segs[hit.seg as usize].yarn;
-                    acc.hit_yarns[acc.hits as usize] = (yarn, nrm);
+                    list[acc.hits as usize] = (yarn, nrm);
                     acc.hits += 1;
                     acc.height_sum += hit.h;
                     if centre_dist < best.0 {
@@ -259,12 +266,15 @@ impl Ctx<'_> {
             }
         }
         // Normal from the samples on the representative's yarn; fiber tangent from it alone.
-        for (acc, best) in [(&mut front, best_front), (&mut back, best_back)] {
+        for (acc, best, list) in [
+            (&mut front, best_front, &hits_front),
+            (&mut back, best_back, &hits_back),
+        ] {
             if let (_, Some((hit, nrm))) = best {
                 let s = &self.segs[hit.seg as usize];
                 let axis = (s.b - s.a) / s.len3;
                 acc.tangent = fiber_tangent(&self.consts[s.yarn as usize], axis, nrm);
-                acc.normal_sum = acc.hit_yarns[..acc.hits as usize]
+                acc.normal_sum = list[..acc.hits as usize]
                     .iter()
                     .filter(|h| h.0 == acc.yarn)
                     .map(|h| h.1)
@@ -284,7 +294,9 @@ impl Ctx<'_> {
         for &si in &g.cells[cy * g.nx + cx] {
             let s = &self.segs[si as usize];
             let q = self.nearest_image(p, s);
-            let Some((x, t, e, zc)) = local(s, q) else { continue };
+            let Some((x, t, e, zc)) = local(s, q) else {
+                continue;
+            };
             let y = &self.consts[s.yarn as usize];
             for (sign, slot) in [(1.0, &mut top), (-1.0, &mut bottom)] {
                 // The ply bulge only lowers the surface (r ≤ 1): skip if the envelope loses.
@@ -428,7 +440,11 @@ fn build_segments(fabric: &Fabric) -> Vec<Segment> {
                 continue;
             }
             let dir2 = if len2 > 1e-12 { d2 / len2 } else { DVec2::X };
-            let slope = if len2 > 1e-12 { (b.z - a.z) / len2 } else { 0.0 };
+            let slope = if len2 > 1e-12 {
+                (b.z - a.z) / len2
+            } else {
+                0.0
+            };
             let vert = y.half_thickness * (1.0 + slope * slope).sqrt().min(4.0);
             segs.push(Segment {
                 a,
@@ -465,8 +481,15 @@ fn build_segments(fabric: &Fabric) -> Vec<Segment> {
 }
 
 fn build_grid(tile: DVec2, segs: &[Segment]) -> Grid {
-    let min_w = segs.iter().map(|s| s.half_width).fold(f64::INFINITY, f64::min);
-    let min_w = if min_w.is_finite() { min_w.max(1e-4) } else { 1.0 };
+    let min_w = segs
+        .iter()
+        .map(|s| s.half_width)
+        .fold(f64::INFINITY, f64::min);
+    let min_w = if min_w.is_finite() {
+        min_w.max(1e-4)
+    } else {
+        1.0
+    };
     let nx = ((2.0 * tile.x / min_w) as usize).clamp(1, 1024);
     let ny = ((2.0 * tile.y / min_w) as usize).clamp(1, 1024);
     let cell = DVec2::new(tile.x / nx as f64, tile.y / ny as f64);
@@ -485,8 +508,14 @@ fn build_grid(tile: DVec2, segs: &[Segment]) -> Grid {
         ];
         let p0 = corners.iter().fold(DVec2::INFINITY, |m, c| m.min(*c));
         let p1 = corners.iter().fold(DVec2::NEG_INFINITY, |m, c| m.max(*c));
-        let (i0, i1) = ((p0.x / cell.x).floor() as i64, (p1.x / cell.x).floor() as i64);
-        let (j0, j1) = ((p0.y / cell.y).floor() as i64, (p1.y / cell.y).floor() as i64);
+        let (i0, i1) = (
+            (p0.x / cell.x).floor() as i64,
+            (p1.x / cell.x).floor() as i64,
+        );
+        let (j0, j1) = (
+            (p0.y / cell.y).floor() as i64,
+            (p1.y / cell.y).floor() as i64,
+        );
         let mut seen = Vec::new();
         for j in j0..=j1 {
             for i in i0..=i1 {
@@ -498,14 +527,19 @@ fn build_grid(tile: DVec2, segs: &[Segment]) -> Grid {
             }
         }
     }
-    Grid { cells, nx, ny, cell }
+    Grid {
+        cells,
+        nx,
+        ny,
+        cell,
+    }
 }
 
 fn z_extent(segs: &[Segment]) -> (f64, f64) {
-    segs.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), s| {
-        let zl = s.a.z.min(s.b.z) - s.vert_half;
-        let zh = s.a.z.max(s.b.z) + s.vert_half;
-        (lo.min(zl), hi.max(zh))
-    })
+    segs.iter()
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), s| {
+            let zl = s.a.z.min(s.b.z) - s.vert_half;
+            let zh = s.a.z.max(s.b.z) + s.vert_half;
+            (lo.min(zl), hi.max(zh))
+        })
 }
-

@@ -400,12 +400,44 @@ macro_rules! ranged_f32 {
     };
 }
 
-ranged_f32!(de_positive, de_opt_positive, 0.0, f32::MAX, true, false, "the value");
-ranged_f32!(de_nonneg, de_opt_nonneg, 0.0, f32::MAX, false, false, "the value");
-ranged_f32!(de_twist, de_opt_twist, 0.0, 90.0, false, true, "a twist angle (degrees)");
+ranged_f32!(
+    de_positive,
+    de_opt_positive,
+    0.0,
+    f32::MAX,
+    true,
+    false,
+    "the value"
+);
+ranged_f32!(
+    de_nonneg,
+    de_opt_nonneg,
+    0.0,
+    f32::MAX,
+    false,
+    false,
+    "the value"
+);
+ranged_f32!(
+    de_twist,
+    de_opt_twist,
+    0.0,
+    90.0,
+    false,
+    true,
+    "a twist angle (degrees)"
+);
 ranged_f32!(de_sigma, de_opt_sigma, 0.0, 1.0, true, false, "sigma");
 ranged_f32!(de_unit, de_opt_unit, 0.0, 1.0, false, false, "the value");
-ranged_f32!(de_jitter, de_opt_jitter, 0.0, 0.25, false, false, "a jitter fraction");
+ranged_f32!(
+    de_jitter,
+    de_opt_jitter,
+    0.0,
+    0.25,
+    false,
+    false,
+    "a jitter fraction"
+);
 
 fn de_rgb<'de, D: Deserializer<'de>>(d: D) -> Result<Rgb, D::Error> {
     let v = <(f32, f32, f32)>::deserialize(d)?;

@@ -4,7 +4,7 @@
 //! (smallest v), and warp thread `j`, counted from the left (smallest u). `up(i, j)` is true
 //! where the warp passes over the weft, i.e. the warp is visible from the front.
 
-use crate::spec::{SatinSpec, Twist, TwillSpec};
+use crate::spec::{SatinSpec, TwillSpec, Twist};
 
 /// A periodic interlacement matrix.
 #[derive(Debug, Clone, PartialEq, Eq)]
@@ -63,12 +63,12 @@ impl Interlacement {
 
     /// Plain weave.
     pub fn plain() -> Self {
-        Interlacement::from_fn(2, 2, |i, j| (i + j) % 2 == 0)
+        Interlacement::from_fn(2, 2, |i, j| (i + j).is_multiple_of(2))
     }
 
     /// Basket weave with `n` threads working together.
     pub fn basket(n: usize) -> Self {
-        Interlacement::from_fn(2 * n, 2 * n, |i, j| (i / n + j / n) % 2 == 0)
+        Interlacement::from_fn(2 * n, 2 * n, |i, j| (i / n + j / n).is_multiple_of(2))
     }
 
     /// Twill over/under; `Z` shifts the warp-up run one warp to the right per pick upwards.

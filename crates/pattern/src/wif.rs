@@ -109,11 +109,23 @@ impl<'a> Reader<'a> {
             .map(|(l, _, v)| (*l, *v))
     }
 
-    fn number<T: std::str::FromStr>(&self, section: &str, key: &str) -> Result<Option<T>, Diagnostic> {
+    fn number<T: std::str::FromStr>(
+        &self,
+        section: &str,
+        key: &str,
+    ) -> Result<Option<T>, Diagnostic> {
         match self.value(section, key) {
             None => Ok(None),
             Some((line, v)) => v.trim().parse::<T>().map(Some).map_err(|_| {
-                let written = self.src.lines().nth(line - 1).unwrap_or("").split('=').next().unwrap_or(key).trim();
+                let written = self
+                    .src
+                    .lines()
+                    .nth(line - 1)
+                    .unwrap_or("")
+                    .split('=')
+                    .next()
+                    .unwrap_or(key)
+                    .trim();
                 self.err(section, line, format!("{written}={v}: expected a number"))
             }),
         }
@@ -130,7 +142,9 @@ impl<'a> Reader<'a> {
                 self.err(
                     section,
                     *line,
-                    format!("`{k}` is not a thread, treadle or colour number (expected an integer ≥ 1)"),
+                    format!(
+                        "`{k}` is not a thread, treadle or colour number (expected an integer ≥ 1)"
+                    ),
                 )
             })?;
             out.push((*line, idx, *v));
@@ -189,9 +203,11 @@ pub fn parse_wif(src: &str, file: &str) -> Result<WifDraft, Diagnostic> {
             .at(src, line_no, 1));
         };
         let Some((k, v)) = line.split_once('=') else {
-            return Err(Diagnostic::new(file, format!("`{line}`: expected `key=value`"))
-                .field(format!("[{sec}]"))
-                .at(src, line_no, 1));
+            return Err(
+                Diagnostic::new(file, format!("`{line}`: expected `key=value`"))
+                    .field(format!("[{sec}]"))
+                    .at(src, line_no, 1),
+            );
         };
         let v = v.split(';').next().unwrap_or("").trim();
         sections
@@ -212,16 +228,23 @@ pub fn parse_wif(src: &str, file: &str) -> Result<WifDraft, Diagnostic> {
         ));
     }
     let weaving = r.section("WEAVING").ok_or_else(|| {
-        Diagnostic::new(file, "the [WEAVING] section is missing (it gives shafts and treadles)")
+        Diagnostic::new(
+            file,
+            "the [WEAVING] section is missing (it gives shafts and treadles)",
+        )
     })?;
-    let shafts: usize = r.number("WEAVING", "SHAFTS")?.ok_or_else(|| {
-        r.err("WEAVING", weaving.line, "`Shafts` is missing".into())
-    })?;
+    let shafts: usize = r
+        .number("WEAVING", "SHAFTS")?
+        .ok_or_else(|| r.err("WEAVING", weaving.line, "`Shafts` is missing".into()))?;
     let treadles: usize = r.number("WEAVING", "TREADLES")?.unwrap_or(0);
     let rising_shed = match r.value("WEAVING", "RISING SHED") {
         None => true,
         Some((line, v)) => parse_bool(v).ok_or_else(|| {
-            r.err("WEAVING", line, format!("Rising Shed={v}: expected yes or no"))
+            r.err(
+                "WEAVING",
+                line,
+                format!("Rising Shed={v}: expected yes or no"),
+            )
         })?,
     };
 
@@ -321,7 +344,9 @@ pub fn parse_wif(src: &str, file: &str) -> Result<WifDraft, Diagnostic> {
                     r.err(
                         plan_name,
                         *line,
-                        format!("pick {idx} uses treadle {t}, but the draft has {treadles} treadles"),
+                        format!(
+                            "pick {idx} uses treadle {t}, but the draft has {treadles} treadles"
+                        ),
                     )
                 })?;
                 up.extend_from_slice(tied);
@@ -381,7 +406,10 @@ fn read_threads(
     let max_listed = entries.iter().map(|e| e.1).max().unwrap_or(0);
     let count = declared.unwrap_or(max_listed);
     if max_listed > count {
-        let line = entries.iter().find(|e| e.1 == max_listed).map_or(1, |e| e.0);
+        let line = entries
+            .iter()
+            .find(|e| e.1 == max_listed)
+            .map_or(1, |e| e.0);
         return Err(Diagnostic::new(
             r.file,
             format!("thread {max_listed} is listed, but [{set}] declares Threads={count}"),
@@ -404,12 +432,18 @@ fn read_threads(
         },
     };
     let lookup = |line: usize, sec: &str, idx: &str| -> Result<[f32; 3], Diagnostic> {
-        let i: usize = idx.trim().split(',').next().unwrap_or("").trim().parse().map_err(|_| {
-            r.err(sec, line, format!("`{idx}` is not a colour number"))
-        })?;
-        colors.get(&i).copied().ok_or_else(|| {
-            r.err(sec, line, format!("colour {i} is not in the [COLOR TABLE]"))
-        })
+        let i: usize = idx
+            .trim()
+            .split(',')
+            .next()
+            .unwrap_or("")
+            .trim()
+            .parse()
+            .map_err(|_| r.err(sec, line, format!("`{idx}` is not a colour number")))?;
+        colors
+            .get(&i)
+            .copied()
+            .ok_or_else(|| r.err(sec, line, format!("colour {i} is not in the [COLOR TABLE]")))
     };
     let default_color = match r.value(set, "COLOR") {
         Some((line, v)) => Some(lookup(line, set, v)?),
@@ -442,7 +476,10 @@ fn read_threads(
             return Err(r.err(
                 &sec,
                 bad.0,
-                format!("thread {} is listed, but [{set}] has {count} threads", bad.1),
+                format!(
+                    "thread {} is listed, but [{set}] has {count} threads",
+                    bad.1
+                ),
             ));
         }
         Ok(e)
@@ -451,7 +488,8 @@ fn read_threads(
         t.colors[idx - 1] = Some(lookup(line, &format!("{set} COLORS"), v)?);
     }
     for (line, idx, v) in per_thread(format!("{set} SPACING"))? {
-        t.spacing_mm[idx - 1] = Some(positive(&format!("{set} SPACING"), "spacing", line, v)? * scale);
+        t.spacing_mm[idx - 1] =
+            Some(positive(&format!("{set} SPACING"), "spacing", line, v)? * scale);
     }
     for (line, idx, v) in per_thread(format!("{set} THICKNESS"))? {
         t.thickness_mm[idx - 1] =
@@ -495,7 +533,9 @@ mod tests {
 
     #[test]
     fn crlf_and_sinking_shed() {
-        let src = PLAIN.replace("Rising Shed=yes", "Rising Shed=no").replace('\n', "\r\n");
+        let src = PLAIN
+            .replace("Rising Shed=yes", "Rising Shed=no")
+            .replace('\n', "\r\n");
         let d = parse_wif(&src, "p.wif").unwrap();
         let m = d.interlacement();
         assert!(!m.up(0, 0) && m.up(0, 1));

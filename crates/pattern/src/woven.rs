@@ -65,9 +65,8 @@ pub fn lower_woven(
         Weave::Basket(n) => Interlacement::basket(*n as usize),
         Weave::Twill(t) => Interlacement::twill(t),
         Weave::Satin(s) => Interlacement::satin(s).map_err(|m| src.diag(&["weave", "step"], m))?,
-        Weave::Matrix(rows) => {
-            Interlacement::from_rows(rows).map_err(|m| src.diag(&["weave"], format!("Matrix: {m}")))?
-        }
+        Weave::Matrix(rows) => Interlacement::from_rows(rows)
+            .map_err(|m| src.diag(&["weave"], format!("Matrix: {m}")))?,
         Weave::Wif(_) => draft
             .expect("a Wif weave comes with its parsed draft")
             .interlacement(),
@@ -78,7 +77,9 @@ pub fn lower_woven(
     let warp_seq = resolve_sequence(spec, "warp", &warp_base, src, &mut problems);
     let weft_seq = resolve_sequence(spec, "weft", &weft_base, src, &mut problems);
     if !problems.is_empty() {
-        return Err(PatternError { diagnostics: problems });
+        return Err(PatternError {
+            diagnostics: problems,
+        });
     }
 
     let (warps, picks) = if draft.is_some() {
@@ -100,8 +101,12 @@ pub fn lower_woven(
             .into());
     }
     let inter = base.tiled(picks, warps);
-    let mut warp_threads: Vec<Thread> = (0..warps).map(|j| warp_seq[j % warp_seq.len()].clone()).collect();
-    let mut weft_threads: Vec<Thread> = (0..picks).map(|i| weft_seq[i % weft_seq.len()].clone()).collect();
+    let mut warp_threads: Vec<Thread> = (0..warps)
+        .map(|j| warp_seq[j % warp_seq.len()].clone())
+        .collect();
+    let mut weft_threads: Vec<Thread> = (0..picks)
+        .map(|i| weft_seq[i % weft_seq.len()].clone())
+        .collect();
     if let Some(d) = draft {
         apply_draft(&mut warp_threads, &d.warp, &spec.warp);
         apply_draft(&mut weft_threads, &d.weft, &spec.weft);
@@ -125,7 +130,9 @@ pub fn lower_woven(
         }
     }
     if !problems.is_empty() {
-        return Err(PatternError { diagnostics: problems });
+        return Err(PatternError {
+            diagnostics: problems,
+        });
     }
 
     let mut rng = spec.output.seed.map(SplitMix::new);
@@ -156,24 +163,43 @@ pub fn lower_woven(
 
     let mean_half_thickness =
         |ts: &[Thread]| ts.iter().map(|t| t.thickness).sum::<f64>() / ts.len() as f64 * 0.5;
-    let default_crimp = 0.5 * (mean_half_thickness(&warp_threads) + mean_half_thickness(&weft_threads));
+    let default_crimp =
+        0.5 * (mean_half_thickness(&warp_threads) + mean_half_thickness(&weft_threads));
 
     let mut yarns = Vec::with_capacity(warps + picks);
     for (j, t) in warp_threads.iter().enumerate() {
         let c = t.crimp.unwrap_or(default_crimp);
         let (x, wscale) = warp_pos[j];
-        let heights: Vec<f64> = (0..picks).map(|i| if inter.up(i, j) { c } else { -c }).collect();
+        let heights: Vec<f64> = (0..picks)
+            .map(|i| if inter.up(i, j) { c } else { -c })
+            .collect();
         let along: Vec<f64> = weft_pos.iter().map(|p| p.0).collect();
         let pts = centreline(&along, &heights, tile.y, |s, z| DVec3::new(x, s, z));
-        yarns.push(curve(YarnKind::Warp, j, t, wscale, pts, DVec2::new(0.0, tile.y)));
+        yarns.push(curve(
+            YarnKind::Warp,
+            j,
+            t,
+            wscale,
+            pts,
+            DVec2::new(0.0, tile.y),
+        ));
     }
     for (i, t) in weft_threads.iter().enumerate() {
         let c = t.crimp.unwrap_or(default_crimp);
         let (y, wscale) = weft_pos[i];
-        let heights: Vec<f64> = (0..warps).map(|j| if inter.up(i, j) { -c } else { c }).collect();
+        let heights: Vec<f64> = (0..warps)
+            .map(|j| if inter.up(i, j) { -c } else { c })
+            .collect();
         let along: Vec<f64> = warp_pos.iter().map(|p| p.0).collect();
         let pts = centreline(&along, &heights, tile.x, |s, z| DVec3::new(s, y, z));
-        yarns.push(curve(YarnKind::Weft, i, t, wscale, pts, DVec2::new(tile.x, 0.0)));
+        yarns.push(curve(
+            YarnKind::Weft,
+            i,
+            t,
+            wscale,
+            pts,
+            DVec2::new(tile.x, 0.0),
+        ));
     }
     Ok(Fabric {
         name: spec.name.clone().unwrap_or_default(),
@@ -188,7 +214,14 @@ fn fmt_mm(v: f64) -> String {
     s.trim_end_matches('0').trim_end_matches('.').to_string()
 }
 
-fn curve(kind: YarnKind, thread: usize, t: &Thread, wscale: f64, points: Vec<DVec3>, period: DVec2) -> YarnCurve {
+fn curve(
+    kind: YarnKind,
+    thread: usize,
+    t: &Thread,
+    wscale: f64,
+    points: Vec<DVec3>,
+    period: DVec2,
+) -> YarnCurve {
     YarnCurve {
         kind,
         thread,
@@ -212,7 +245,11 @@ fn centreline(s: &[f64], z: &[f64], period: f64, point: impl Fn(f64, f64) -> DVe
     let mut pts = Vec::with_capacity(n * POINTS_PER_CROSSING + 1);
     for k in 0..n {
         let (s0, z0) = (s[k], z[k]);
-        let (s1, z1) = if k + 1 < n { (s[k + 1], z[k + 1]) } else { (s[0] + period, z[0]) };
+        let (s1, z1) = if k + 1 < n {
+            (s[k + 1], z[k + 1])
+        } else {
+            (s[0] + period, z[0])
+        };
         for m in 0..POINTS_PER_CROSSING {
             let f = m as f64 / POINTS_PER_CROSSING as f64;
             let blend = 0.5 * (1.0 - (std::f64::consts::PI * f).cos());
@@ -228,7 +265,10 @@ fn resolve_base(y: &YarnSpec, set: &str, src: &Source, problems: &mut Vec<Diagno
     let width = y.width.map_or(pitch, |w| w as f64);
     let thickness = y.thickness.map_or(0.5 * width, |t| t as f64);
     if !pitch.is_finite() {
-        problems.push(src.diag(&[set, "spacing"], "the spacing gives a non-finite pitch".into()));
+        problems.push(src.diag(
+            &[set, "spacing"],
+            "the spacing gives a non-finite pitch".into(),
+        ));
     }
     let mut appearance = y.appearance;
     if let Some(c) = y.color {
@@ -286,7 +326,11 @@ fn apply_override(base: &Thread, name: &str, o: &YarnOverride) -> Thread {
             *field = v;
         }
     }
-    for (field, v) in [(&mut dst.sigma, a.sigma), (&mut dst.thickness, a.thickness), (&mut dst.w, a.w)] {
+    for (field, v) in [
+        (&mut dst.sigma, a.sigma),
+        (&mut dst.thickness, a.thickness),
+        (&mut dst.w, a.w),
+    ] {
         if let Some(v) = v {
             *field = v;
         }
@@ -301,7 +345,11 @@ fn resolve_sequence(
     src: &Source,
     problems: &mut Vec<Diagnostic>,
 ) -> Vec<Thread> {
-    let seq = if set == "warp" { &spec.warp_sequence } else { &spec.weft_sequence };
+    let seq = if set == "warp" {
+        &spec.warp_sequence
+    } else {
+        &spec.weft_sequence
+    };
     let field = format!("{set}_sequence");
     if seq.is_empty() {
         return vec![base.clone()];
@@ -317,7 +365,10 @@ fn resolve_sequence(
                 known.extend(spec.yarns.keys().map(|k| format!("`{k}`")));
                 problems.push(src.diag(
                     &[&field],
-                    format!("unknown yarn `{name}`, expected one of {}", known.join(", ")),
+                    format!(
+                        "unknown yarn `{name}`, expected one of {}",
+                        known.join(", ")
+                    ),
                 ));
                 base.clone()
             }

@@ -24,7 +24,10 @@ fn compile(l: &Loaded, resolution: u32) -> (Fabric, Maps) {
 }
 
 fn compile_text(text: &str, resolution: u32) -> (Fabric, Maps) {
-    compile(&load_str(text, "test.ron", Path::new(".")).expect("parses"), resolution)
+    compile(
+        &load_str(text, "test.ron", Path::new(".")).expect("parses"),
+        resolution,
+    )
 }
 
 fn library() -> Vec<PathBuf> {
@@ -45,12 +48,33 @@ fn dot(a: [f32; 3], b: [f32; 3]) -> f32 {
 fn check_side(name: &str, side: &str, s: &SideMaps, sign: f32) {
     for k in 0..s.len() {
         let (t, n) = (s.tangent[k], s.normal[k]);
-        assert!((dot(t, t) - 1.0).abs() < 1e-4, "{name} {side}: tangent {t:?} at {k} not unit");
-        assert!((dot(n, n) - 1.0).abs() < 1e-4, "{name} {side}: normal {n:?} at {k} not unit");
-        assert!(dot(t, n).abs() < 1e-4, "{name} {side}: tangent·normal = {} at {k}", dot(t, n));
-        assert!(n[2] * sign > 0.0, "{name} {side}: normal {n:?} at {k} points into the cloth");
-        assert!((0.0..=1.0).contains(&s.coverage[k]), "{name} {side}: coverage {}", s.coverage[k]);
-        assert_eq!(s.id[k] == 0, s.coverage[k] == 0.0, "{name} {side}: id/coverage disagree at {k}");
+        assert!(
+            (dot(t, t) - 1.0).abs() < 1e-4,
+            "{name} {side}: tangent {t:?} at {k} not unit"
+        );
+        assert!(
+            (dot(n, n) - 1.0).abs() < 1e-4,
+            "{name} {side}: normal {n:?} at {k} not unit"
+        );
+        assert!(
+            dot(t, n).abs() < 1e-4,
+            "{name} {side}: tangent·normal = {} at {k}",
+            dot(t, n)
+        );
+        assert!(
+            n[2] * sign > 0.0,
+            "{name} {side}: normal {n:?} at {k} points into the cloth"
+        );
+        assert!(
+            (0.0..=1.0).contains(&s.coverage[k]),
+            "{name} {side}: coverage {}",
+            s.coverage[k]
+        );
+        assert_eq!(
+            s.id[k] == 0,
+            s.coverage[k] == 0.0,
+            "{name} {side}: id/coverage disagree at {k}"
+        );
         assert!(s.height[k].is_finite());
     }
 }
@@ -66,18 +90,28 @@ fn half_tile_shift_agreement(f: &Fabric, m: &Maps) -> f64 {
             p.y += half.y;
         }
     }
-    let ms = rasterise(&g, RasterSettings { resolution: m.resolution, supersampling: 4 }, &|_| {});
+    let ms = rasterise(
+        &g,
+        RasterSettings {
+            resolution: m.resolution,
+            supersampling: 4,
+        },
+        &|_| {},
+    );
     let n = m.resolution as usize;
     let mut agree = 0;
     for j in 0..n {
         for i in 0..n {
             let k = j * n + i;
             let k0 = ((j + n / 2) % n) * n + (i + n / 2) % n;
-            let same = [(&m.front, &ms.front), (&m.back, &ms.back)].iter().all(|(a, b)| {
-                a.id[k0] == b.id[k] && (a.height[k0] - b.height[k]).abs() < 1e-5 && dot(a.normal[k0], b.normal[k]) > 0.9999
-            });
+            let same = [(&m.front, &ms.front), (&m.back, &ms.back)]
+                .iter()
+                .all(|(a, b)| {
+                    a.id[k0] == b.id[k]
+                        && (a.height[k0] - b.height[k]).abs() < 1e-5
+                        && dot(a.normal[k0], b.normal[k]) > 0.9999
+                });
             agree += same as usize;
-
         }
     }
     agree as f64 / (n * n) as f64
@@ -93,22 +127,36 @@ fn every_library_pattern_gives_valid_periodic_maps() {
         let agree = half_tile_shift_agreement(&f, &m);
         assert!(agree > 0.999, "{name}: shifted by half a tile, only {agree} of the maps agree: the tile does not wrap");
         let dense = f.yarns.iter().all(|y| {
-            let pitch = f.tile.x / f.yarns.iter().filter(|o| o.kind == YarnKind::Warp).count() as f64;
+            let pitch =
+                f.tile.x / f.yarns.iter().filter(|o| o.kind == YarnKind::Warp).count() as f64;
             y.kind != YarnKind::Warp || (2.0 * y.half_width - pitch).abs() < 1e-9
         }) && !name.starts_with("sheer");
         if dense {
-            assert!(m.front.coverage.iter().all(|&c| c == 1.0), "{name}: a dense weave has full coverage");
+            assert!(
+                m.front.coverage.iter().all(|&c| c == 1.0),
+                "{name}: a dense weave has full coverage"
+            );
         }
     }
 }
 
 #[test]
 fn sheer_weave_has_the_gaps_its_spacing_leaves() {
-    let (_, m) = compile(&load(&root().join("patterns/sheer-plain.ron")).unwrap(), 128);
+    let (_, m) = compile(
+        &load(&root().join("patterns/sheer-plain.ron")).unwrap(),
+        128,
+    );
     // Yarns 0.25 mm wide at a 0.625 mm pitch leave (1 − 0.4)² = 36 % open.
-    let open = m.front.coverage.iter().map(|&c| 1.0 - c as f64).sum::<f64>() / m.front.len() as f64;
+    let open = m
+        .front
+        .coverage
+        .iter()
+        .map(|&c| 1.0 - c as f64)
+        .sum::<f64>()
+        / m.front.len() as f64;
     assert!((open - 0.36).abs() < 0.02, "open fraction {open}");
-    let open_back = m.back.coverage.iter().map(|&c| 1.0 - c as f64).sum::<f64>() / m.back.len() as f64;
+    let open_back =
+        m.back.coverage.iter().map(|&c| 1.0 - c as f64).sum::<f64>() / m.back.len() as f64;
     assert!((open - open_back).abs() < 1e-9, "gaps go through the cloth");
 }
 
@@ -155,7 +203,10 @@ fn twisted_yarns_lean_the_way_their_twist_says_and_mirror_on_the_back() {
             }
         }
         assert!(front * (lean as f64) > 0.0, "{dir}: front lean {front}");
-        assert!(back * (lean as f64) < 0.0, "{dir}: back lean {back} should mirror");
+        assert!(
+            back * (lean as f64) < 0.0,
+            "{dir}: back lean {back} should mirror"
+        );
     }
 }
 
@@ -181,15 +232,26 @@ fn visible_warps(f: &Fabric, m: &Maps) -> Vec<Vec<bool>> {
 #[test]
 fn twill_diagonal_runs_the_way_its_direction_says() {
     for (dir, shift) in [("Z", 1usize), ("S", 3usize)] {
-        let (f, m) = compile_text(&format!("Woven(weave: Twill(over: 2, under: 2, direction: {dir}))"), 128);
+        let (f, m) = compile_text(
+            &format!("Woven(weave: Twill(over: 2, under: 2, direction: {dir}))"),
+            128,
+        );
         let vis = visible_warps(&f, &m);
         assert_eq!(vis.len(), 4);
         for i in 0..4 {
             let next = &vis[(i + 1) % 4];
             for j in 0..4 {
-                assert_eq!(vis[i][j], next[(j + shift) % 4], "{dir} twill: pick {i} warp {j} vs the pick above");
+                assert_eq!(
+                    vis[i][j],
+                    next[(j + shift) % 4],
+                    "{dir} twill: pick {i} warp {j} vs the pick above"
+                );
             }
-            assert_eq!(vis[i].iter().filter(|&&v| v).count(), 2, "2/2 twill: two warps up per pick");
+            assert_eq!(
+                vis[i].iter().filter(|&&v| v).count(),
+                2,
+                "2/2 twill: two warps up per pick"
+            );
         }
     }
 }
@@ -205,16 +267,33 @@ fn warp_fraction(f: &Fabric, s: &SideMaps) -> f64 {
 fn satin_faces_differ_as_they_should() {
     let (f, m) = compile(&load(&root().join("patterns/satin-5-2.ron")).unwrap(), 128);
     let (front, back) = (warp_fraction(&f, &m.front), warp_fraction(&f, &m.back));
-    assert!(front > 0.65 && back < 0.35, "warp-faced satin: warp shows on {front} of the front, {back} of the back");
-    let (f2, m2) = compile_text("Woven(weave: Satin(shafts: 5, step: 2, weft_faced: true))", 128);
+    assert!(
+        front > 0.65 && back < 0.35,
+        "warp-faced satin: warp shows on {front} of the front, {back} of the back"
+    );
+    let (f2, m2) = compile_text(
+        "Woven(weave: Satin(shafts: 5, step: 2, weft_faced: true))",
+        128,
+    );
     let (front2, back2) = (warp_fraction(&f2, &m2.front), warp_fraction(&f2, &m2.back));
-    assert!(front2 < 0.35 && back2 > 0.65, "weft-faced satin: {front2} / {back2}");
+    assert!(
+        front2 < 0.35 && back2 > 0.65,
+        "weft-faced satin: {front2} / {back2}"
+    );
 }
 
 #[test]
 fn three_plies_differ_from_one() {
-    let one = compile_text("Woven(weave: Plain, warp: (plies: 1), weft: (plies: 1))", 64).1;
-    let three = compile_text("Woven(weave: Plain, warp: (plies: 3), weft: (plies: 3))", 64).1;
+    let one = compile_text(
+        "Woven(weave: Plain, warp: (plies: 1), weft: (plies: 1))",
+        64,
+    )
+    .1;
+    let three = compile_text(
+        "Woven(weave: Plain, warp: (plies: 3), weft: (plies: 3))",
+        64,
+    )
+    .1;
     assert!(one.front.ply.iter().all(|&p| p == 0));
     let mut seen = [false; 3];
     for &p in &three.front.ply {
@@ -229,7 +308,10 @@ fn three_plies_differ_from_one() {
         .map(|(a, b)| 1.0 - dot(*a, *b) as f64)
         .sum::<f64>()
         / one.front.len() as f64;
-    assert!(diff > 1e-3, "ply grooves change the normals (mean 1 − cos = {diff})");
+    assert!(
+        diff > 1e-3,
+        "ply grooves change the normals (mean 1 − cos = {diff})"
+    );
 }
 
 /// An independent reading of a draft: threading × tie-up × treadling, rising shed.
@@ -243,7 +325,9 @@ fn draft_matrix(text: &str) -> Vec<Vec<bool>> {
             sec = l.trim_matches(|c| c == '[' || c == ']').to_uppercase();
             continue;
         }
-        let Some((k, v)) = l.split_once('=') else { continue };
+        let Some((k, v)) = l.split_once('=') else {
+            continue;
+        };
         if sec == "WARP" && k == "Threads" {
             counts.0 = v.trim().parse().unwrap();
         }
@@ -258,7 +342,10 @@ fn draft_matrix(text: &str) -> Vec<Vec<bool>> {
     let get = |s: &str, i: usize| map.get(&(s.to_string(), i)).cloned().unwrap_or_default();
     (1..=counts.1)
         .map(|pick| {
-            let lifted: Vec<usize> = get("TREADLING", pick).iter().flat_map(|&t| get("TIEUP", t)).collect();
+            let lifted: Vec<usize> = get("TREADLING", pick)
+                .iter()
+                .flat_map(|&t| get("TIEUP", t))
+                .collect();
             (1..=counts.0)
                 .map(|thread| get("THREADING", thread).iter().any(|s| lifted.contains(s)))
                 .collect()
@@ -276,16 +363,28 @@ fn wif_drafts_weave_as_their_threading_tieup_and_treadling_say() {
         let inter = loaded.draft.as_ref().unwrap().1.interlacement();
         for (i, row) in expected.iter().enumerate() {
             for (j, &up) in row.iter().enumerate() {
-                assert_eq!(inter.up(i, j), up, "{file}: pick {} thread {}", i + 1, j + 1);
+                assert_eq!(
+                    inter.up(i, j),
+                    up,
+                    "{file}: pick {} thread {}",
+                    i + 1,
+                    j + 1
+                );
             }
         }
         // And through the whole compiler: what the front shows at each crossing.
         let res = 8 * expected[0].len().max(expected.len()) as u32;
         let (f, m) = compile(&loaded, res);
         let vis = visible_warps(&f, &m);
-        assert_eq!(vis, expected, "{file}: the front shows the draft's interlacement");
+        assert_eq!(
+            vis, expected,
+            "{file}: the front shows the draft's interlacement"
+        );
         let warp_colour = f.yarns[0].appearance.k_rd;
-        assert!(warp_colour[1] > warp_colour[0] || warp_colour[2] > warp_colour[0], "{file}: coloured warp {warp_colour:?}");
+        assert!(
+            warp_colour[1] > warp_colour[0] || warp_colour[2] > warp_colour[0],
+            "{file}: coloured warp {warp_colour:?}"
+        );
     }
 }
 
@@ -300,15 +399,19 @@ fn compiles_are_deterministic_at_any_thread_count() {
             .install(|| compile(&l, 48).1)
     };
     let a = run(1);
-    assert!(a == run(2) && a == run(3), "maps differ between thread counts");
+    assert!(
+        a == run(2) && a == run(3),
+        "maps differ between thread counts"
+    );
 }
 
 #[test]
 fn seeded_jitter_is_repeatable_and_changes_the_maps() {
-    let src = |seed: &str| format!("Woven(weave: Plain, warp: (width: 0.4), weft: (width: 0.4), output: ({seed}))");
+    let src = |seed: &str| {
+        format!("Woven(weave: Plain, warp: (width: 0.4), weft: (width: 0.4), output: ({seed}))")
+    };
     let a = compile_text(&src("seed: 7"), 48).1;
     assert!(a == compile_text(&src("seed: 7"), 48).1);
     assert!(a != compile_text(&src("seed: 8"), 48).1);
     assert!(a != compile_text(&src(""), 48).1);
 }
-

@@ -51,14 +51,24 @@ pub fn contact_sheet(maps: &Maps, title: &str, cell: u32) -> RgbImage {
         let y0 = PAD + LABEL_H + r as u32 * (LABEL_H + cell + PAD);
         for (c, (q, _)) in QUANTITIES.iter().enumerate() {
             let x0 = PAD + c as u32 * (cell + PAD);
-            draw_text(&mut img, x0, y0 + 2, &format!("{side}.{q}"), Rgb([200, 200, 200]));
+            draw_text(
+                &mut img,
+                x0,
+                y0 + 2,
+                &format!("{side}.{q}"),
+                Rgb([200, 200, 200]),
+            );
             let n = maps.resolution;
             for py in 0..cell {
                 for px in 0..cell {
                     let i = (px as u64 * n as u64 / cell as u64) as usize;
                     let j = (py as u64 * n as u64 / cell as u64) as usize;
                     let k = j * n as usize + i;
-                    img.put_pixel(x0 + px, y0 + LABEL_H + py, Rgb(colour(s, q, k, hlo, hhi, tmax)));
+                    img.put_pixel(
+                        x0 + px,
+                        y0 + LABEL_H + py,
+                        Rgb(colour(s, q, k, hlo, hhi, tmax)),
+                    );
                 }
             }
         }
@@ -128,7 +138,11 @@ fn id_colour(id: u32) -> [u8; 3] {
     h ^= h >> 15;
     h = h.wrapping_mul(0x85EB_CA6B);
     h ^= h >> 13;
-    [64 + (h & 0xBF) as u8, 64 + ((h >> 8) & 0xBF) as u8, 64 + ((h >> 16) & 0xBF) as u8]
+    [
+        64 + (h & 0xBF) as u8,
+        64 + ((h >> 8) & 0xBF) as u8,
+        64 + ((h >> 16) & 0xBF) as u8,
+    ]
 }
 
 fn to_u8(x: f32) -> u8 {
@@ -156,7 +170,9 @@ fn turbo(t: f32) -> [u8; 3] {
 /// Draws ASCII text with the 8×8 bitmap font.
 pub fn draw_text(img: &mut RgbImage, x: u32, y: u32, text: &str, colour: Rgb<u8>) {
     for (n, ch) in text.chars().enumerate() {
-        let Some(glyph) = font8x8::BASIC_FONTS.get(ch) else { continue };
+        let Some(glyph) = font8x8::BASIC_FONTS.get(ch) else {
+            continue;
+        };
         for (gy, row) in glyph.iter().enumerate() {
             for gx in 0..8 {
                 if row & (1 << gx) != 0 {

@@ -10,8 +10,16 @@
 //! ```
 //! A plain `main` (no divan) because one full render takes seconds.
 
+use clothc_render::geometry::shapes;
 use clothc_render::{render, RenderOptions, Scene};
 use glam::Vec3;
+use obvhs::{
+    bvh2::builder::build_bvh2_from_tris,
+    cwbvh::builder::build_cwbvh_from_tris,
+    ray::{Ray, RayHit},
+    triangle::Triangle,
+    BvhBuildParams,
+};
 use rayon::prelude::*;
 use std::path::Path;
 use std::time::Instant;
@@ -25,11 +33,16 @@ fn main() {
     if std::env::args().any(|a| a == "--list") {
         return;
     }
-    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../pipelines/scenes/sphere-on-plane.ron");
+    let path =
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("../../pipelines/scenes/sphere-on-plane.ron");
     let scene = Scene::load(&path).unwrap_or_else(|e| panic!("{e}"));
     let threads = env_u32("BENCH_THREADS").unwrap_or(0) as usize;
     let spp = env_u32("BENCH_SPP");
-    let opts = RenderOptions { threads, spp, ..Default::default() };
+    let opts = RenderOptions {
+        threads,
+        spp,
+        ..Default::default()
+    };
     let out = render(&scene, &opts).unwrap();
     let s = &out.settings;
     println!(
@@ -72,26 +85,155 @@ fn main() {
             (o, v.normalize(), v.length() * 0.9999)
         })
         .collect();
-    let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .unwrap();
     let reps = 8;
     let t = Instant::now();
     let n_hit: usize = pool.install(|| {
         (0..reps)
-            .map(|_| rays.par_iter().filter(|(o, d)| scene.accel.intersect_raw(*o, *d, f32::INFINITY).is_some()).count())
+            .map(|_| {
+                rays.par_iter()
+                    .filter(|(o, d)| scene.accel.intersect_raw(*o, *d, f32::INFINITY).is_some())
+                    .count()
+            })
             .sum()
     });
     let primary = (rays.len() * reps) as f64 / t.elapsed().as_secs_f64();
     let t = Instant::now();
     let n_occ: usize = pool.install(|| {
-        (0..reps).map(|_| hits.par_iter().filter(|(o, d, tm)| scene.accel.occluded(*o, *d, *tm)).count()).sum()
+        (0..reps)
+            .map(|_| {
+                hits.par_iter()
+                    .filter(|(o, d, tm)| scene.accel.occluded(*o, *d, *tm))
+                    .count()
+            })
+            .sum()
     });
     let shadow = (hits.len() * reps) as f64 / t.elapsed().as_secs_f64();
     println!(
-        "bvh: {} triangles; primary (closest hit) {:.2} M rays/s ({:.1}% hit); shadow (any hit) {:.2} M rays/s ({:.1}% occluded)",
-        scene.accel.triangle_count(),
+        "bvh: {} primitives; primary (closest hit) {:.2} M rays/s ({:.1}% hit); shadow (any hit) {:.2} M rays/s ({:.1}% occluded)",
+        scene.accel.primitive_count(),
         primary / 1e6,
         100.0 * n_hit as f64 / (rays.len() * reps) as f64,
         shadow / 1e6,
         100.0 * n_occ as f64 / (hits.len() * reps).max(1) as f64,
+    );
+    bvh_layouts(&cam, s.width, s.height);
+}
+
+/// CWBVH against BVH2 on a triangle-heavy version of the scene (the sphere as a
+/// 256-segment mesh, 65k triangles): primary rays, closest hit, one thread.
+#[allow(dead_code)]
+fn bvh_layouts(cam: &clothc_render::camera::Camera, w: u32, h: u32) {
+    let mut sphere = shapes::sphere(0.5, 256);
+    sphere.transform(&glam::Mat4::from_translation(Vec3::new(0.0, 0.5, 0.0)));
+    let mut floor = shapes::rectangle(20.0, 20.0);
+    floor.transform(&glam::Mat4::from_rotation_x(-std::f32::consts::FRAC_PI_2));
+    sphere.append(&floor);
+    let tris: Vec<Triangle> = sphere
+        .indices
+        .iter()
+        .map(|t| {
+            let [a, b, c] = t.map(|i| glam::Vec3A::from(sphere.positions[i as usize]));
+            Triangle {
+                v0: a,
+                v1: b,
+                v2: c,
+            }
+        })
+        .collect();
+    let rays: Vec<Ray> = (0..h)
+        .flat_map(|y| (0..w).map(move |x| (x, y)))
+        .map(|(x, y)| {
+            let r = cam.ray(x as f32 + 0.5, y as f32 + 0.5, [0.5, 0.5]);
+            Ray::new_inf(r.o.into(), glam::Vec3A::from(r.d) + glam::Vec3A::ZERO)
+        })
+        .collect();
+    let mut d = std::time::Duration::default();
+    let cw = build_cwbvh_from_tris(&tris, BvhBuildParams::medium_build(), &mut d);
+    let b2 = build_bvh2_from_tris(&tris, BvhBuildParams::medium_build(), &mut d);
+    let reps = 4;
+    // Incoherent rays: a diffuse bounce from every primary hit.
+    let bounce: Vec<Ray> = rays
+        .iter()
+        .enumerate()
+        .filter_map(|(k, r)| {
+            let mut hit = RayHit::none();
+            cw.ray_traverse(*r, &mut hit, |r, id| {
+                tris[cw.primitive_indices[id] as usize].intersect(r)
+            })
+            .then(|| {
+                let tri = &tris[cw.primitive_indices[hit.primitive_id as usize] as usize];
+                let n = Vec3::from(tri.compute_normal());
+                let n = if n.dot(Vec3::from(r.direction)) > 0.0 {
+                    -n
+                } else {
+                    n
+                };
+                let p = Vec3::from(r.origin + r.direction * hit.t) + n * 1e-4;
+                let mut smp = clothc_render::sampler::Sampler::new(k as u32, 0, 0, 1);
+                let l = clothc_render::math::sample_cosine_hemisphere(smp.next_2d());
+                let dir = clothc_render::math::Frame::from_normal(n).to_world(l);
+                Ray::new_inf(p.into(), glam::Vec3A::from(dir) + glam::Vec3A::ZERO)
+            })
+        })
+        .collect();
+    let time = |rays: &[Ray], cwbvh: bool| {
+        let t = Instant::now();
+        let mut n = 0usize;
+        for _ in 0..reps {
+            for r in rays {
+                let mut hit = RayHit::none();
+                n += if cwbvh {
+                    cw.ray_traverse(*r, &mut hit, |r, id| {
+                        tris[cw.primitive_indices[id] as usize].intersect(r)
+                    })
+                } else {
+                    b2.ray_traverse(*r, &mut hit, |r, id| {
+                        tris[b2.primitive_indices[id] as usize].intersect(r)
+                    })
+                } as usize;
+            }
+        }
+        ((rays.len() * reps) as f64 / t.elapsed().as_secs_f64(), n)
+    };
+    let ((cwb, n1), (b2b, n2)) = (time(&bounce, true), time(&bounce, false));
+    assert_eq!(n1, n2);
+    println!(
+        "bvh layout, {} triangles, 1 thread, diffuse-bounce rays: CWBVH {:.2} M rays/s, BVH2 {:.2} M rays/s",
+        tris.len(),
+        cwb / 1e6,
+        b2b / 1e6
+    );
+    let t = Instant::now();
+    let mut hits = 0usize;
+    for _ in 0..reps {
+        for r in &rays {
+            let mut hit = RayHit::none();
+            hits += cw.ray_traverse(*r, &mut hit, |r, id| {
+                tris[cw.primitive_indices[id] as usize].intersect(r)
+            }) as usize;
+        }
+    }
+    let cw_rate = (rays.len() * reps) as f64 / t.elapsed().as_secs_f64();
+    let t = Instant::now();
+    let mut hits2 = 0usize;
+    for _ in 0..reps {
+        for r in &rays {
+            let mut hit = RayHit::none();
+            hits2 += b2.ray_traverse(*r, &mut hit, |r, id| {
+                tris[b2.primitive_indices[id] as usize].intersect(r)
+            }) as usize;
+        }
+    }
+    let b2_rate = (rays.len() * reps) as f64 / t.elapsed().as_secs_f64();
+    assert_eq!(hits, hits2);
+    println!(
+        "bvh layout, {} triangles, 1 thread, primary rays: CWBVH {:.2} M rays/s, BVH2 {:.2} M rays/s",
+        tris.len(),
+        cw_rate / 1e6,
+        b2_rate / 1e6
     );
 }

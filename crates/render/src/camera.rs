@@ -39,8 +39,13 @@ pub enum CameraError {
 impl std::fmt::Display for CameraError {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         match self {
-            CameraError::FromEqualsTo => write!(f, "`from` and `to` coincide: the view direction is undefined"),
-            CameraError::UpParallel => write!(f, "`up` is parallel to the view direction (or zero)"),
+            CameraError::FromEqualsTo => write!(
+                f,
+                "`from` and `to` coincide: the view direction is undefined"
+            ),
+            CameraError::UpParallel => {
+                write!(f, "`up` is parallel to the view direction (or zero)")
+            }
             CameraError::Fov(v) => write!(f, "fov must be in (0, 180) degrees, got {v}"),
             CameraError::Lens(v) => write!(f, "lens_radius must be >= 0, got {v}"),
             CameraError::Focus(v) => write!(f, "focus_distance must be > 0, got {v}"),
@@ -101,7 +106,11 @@ impl Camera {
             FovAxis::Smaller => w <= h,
             FovAxis::Larger => w >= h,
         };
-        let half = if along_x { Vec2::new(t, t * h / w) } else { Vec2::new(t * w / h, t) };
+        let half = if along_x {
+            Vec2::new(t, t * h / w)
+        } else {
+            Vec2::new(t * w / h, t)
+        };
         Ok(Camera {
             origin: from,
             right,
@@ -126,9 +135,15 @@ impl Camera {
             let focus = dir_cam * self.focus_distance;
             let o_cam = Vec3::new(l.x, l.y, 0.0);
             let d = (focus - o_cam).normalize();
-            CameraRay { o: self.to_world_point(o_cam), d: self.to_world_dir(d) }
+            CameraRay {
+                o: self.to_world_point(o_cam),
+                d: self.to_world_dir(d),
+            }
         } else {
-            CameraRay { o: self.origin, d: self.to_world_dir(dir_cam.normalize()) }
+            CameraRay {
+                o: self.origin,
+                d: self.to_world_dir(dir_cam.normalize()),
+            }
         }
     }
 
@@ -156,7 +171,11 @@ mod tests {
         assert!((r.d - -Vec3::Z).length() < 1e-6);
         // Right edge at 45 degrees for a 90 degree horizontal fov; +x is image right.
         let r = c.ray(200.0, 50.0, [0.5, 0.5]);
-        assert!((r.d - Vec3::new(1.0, 0.0, -1.0).normalize()).length() < 1e-6, "{}", r.d);
+        assert!(
+            (r.d - Vec3::new(1.0, 0.0, -1.0).normalize()).length() < 1e-6,
+            "{}",
+            r.d
+        );
         // Top of the image is +y.
         let r = c.ray(100.0, 0.0, [0.5, 0.5]);
         assert!(r.d.y > 0.0);
@@ -169,8 +188,18 @@ mod tests {
 
     #[test]
     fn thin_lens_focuses() {
-        let c = Camera::new(Vec3::ZERO, -Vec3::Z, Vec3::Y, 40.0, FovAxis::X, 64, 64, 0.5, Some(3.0))
-            .unwrap();
+        let c = Camera::new(
+            Vec3::ZERO,
+            -Vec3::Z,
+            Vec3::Y,
+            40.0,
+            FovAxis::X,
+            64,
+            64,
+            0.5,
+            Some(3.0),
+        )
+        .unwrap();
         let a = c.ray(10.0, 20.0, [0.1, 0.9]);
         let b = c.ray(10.0, 20.0, [0.8, 0.3]);
         let ta = -3.0 / a.d.z;
@@ -180,11 +209,41 @@ mod tests {
 
     #[test]
     fn degenerate_cameras_rejected() {
-        let e = Camera::new(Vec3::ONE, Vec3::ONE, Vec3::Y, 40.0, FovAxis::X, 8, 8, 0.0, None);
+        let e = Camera::new(
+            Vec3::ONE,
+            Vec3::ONE,
+            Vec3::Y,
+            40.0,
+            FovAxis::X,
+            8,
+            8,
+            0.0,
+            None,
+        );
         assert_eq!(e.unwrap_err(), CameraError::FromEqualsTo);
-        let e = Camera::new(Vec3::ZERO, Vec3::Y, Vec3::Y, 40.0, FovAxis::X, 8, 8, 0.0, None);
+        let e = Camera::new(
+            Vec3::ZERO,
+            Vec3::Y,
+            Vec3::Y,
+            40.0,
+            FovAxis::X,
+            8,
+            8,
+            0.0,
+            None,
+        );
         assert_eq!(e.unwrap_err(), CameraError::UpParallel);
-        let e = Camera::new(Vec3::ZERO, Vec3::Z, Vec3::Y, 180.0, FovAxis::X, 8, 8, 0.0, None);
+        let e = Camera::new(
+            Vec3::ZERO,
+            Vec3::Z,
+            Vec3::Y,
+            180.0,
+            FovAxis::X,
+            8,
+            8,
+            0.0,
+            None,
+        );
         assert_eq!(e.unwrap_err(), CameraError::Fov(180.0));
     }
 }

@@ -33,7 +33,11 @@ impl Distribution1D {
             }
         }
         cdf[n] = 1.0;
-        Distribution1D { func, cdf, integral }
+        Distribution1D {
+            func,
+            cdf,
+            integral,
+        }
     }
 
     pub fn len(&self) -> usize {
@@ -61,9 +65,17 @@ impl Distribution1D {
     pub fn sample_discrete(&self, u: f32) -> (usize, f32, f32) {
         let n = self.func.len();
         // Largest i with cdf[i] <= u.
-        let i = self.cdf.partition_point(|&c| c <= u).saturating_sub(1).min(n - 1);
+        let i = self
+            .cdf
+            .partition_point(|&c| c <= u)
+            .saturating_sub(1)
+            .min(n - 1);
         let w = self.cdf[i + 1] - self.cdf[i];
-        let ur = if w > 0.0 { ((u - self.cdf[i]) / w).clamp(0.0, 1.0 - f32::EPSILON) } else { 0.5 };
+        let ur = if w > 0.0 {
+            ((u - self.cdf[i]) / w).clamp(0.0, 1.0 - f32::EPSILON)
+        } else {
+            0.5
+        };
         (i, w, ur)
     }
 
@@ -71,7 +83,11 @@ impl Distribution1D {
     pub fn sample_continuous(&self, u: f32) -> (f32, f32, usize) {
         let (i, _, ur) = self.sample_discrete(u);
         let n = self.func.len() as f32;
-        (((i as f32 + ur) / n).min(1.0 - f32::EPSILON), self.pdf(i), i)
+        (
+            ((i as f32 + ur) / n).min(1.0 - f32::EPSILON),
+            self.pdf(i),
+            i,
+        )
     }
 }
 
@@ -85,8 +101,9 @@ pub struct Distribution2D {
 
 impl Distribution2D {
     pub fn new(func: &[f32], nu: usize, nv: usize) -> Self {
-        let rows: Vec<Distribution1D> =
-            (0..nv).map(|v| Distribution1D::new(&func[v * nu..(v + 1) * nu])).collect();
+        let rows: Vec<Distribution1D> = (0..nv)
+            .map(|v| Distribution1D::new(&func[v * nu..(v + 1) * nu]))
+            .collect();
         let marginal = Distribution1D::new(&rows.iter().map(|r| r.integral()).collect::<Vec<_>>());
         Distribution2D { rows, marginal }
     }
@@ -140,7 +157,10 @@ mod tests {
         let total: f32 = f.iter().sum();
         for c in 0..6 {
             let expect = f[c] / total;
-            assert!((hist[c] as f32 / (n * n) as f32 - expect).abs() < 0.02, "{hist:?}");
+            assert!(
+                (hist[c] as f32 / (n * n) as f32 - expect).abs() < 0.02,
+                "{hist:?}"
+            );
         }
     }
 }

@@ -9,15 +9,29 @@ use std::path::PathBuf;
 pub enum Error {
     /// The RON text does not parse or does not match the schema.
     #[error("{}:{line}:{col}: {msg}", file.display())]
-    Syntax { file: PathBuf, line: usize, col: usize, msg: String },
+    Syntax {
+        file: PathBuf,
+        line: usize,
+        col: usize,
+        msg: String,
+    },
 
     /// The scene parses but a value is wrong (`field` is a path such as `shapes[2].material`).
     #[error("{}: {field}: {msg}", file.display())]
-    Invalid { file: PathBuf, field: String, msg: String },
+    Invalid {
+        file: PathBuf,
+        field: String,
+        msg: String,
+    },
 
     /// A file the scene refers to (mesh, texture, environment map) cannot be read.
     #[error("{}: {field}: cannot load {}: {msg}", file.display(), path.display())]
-    Asset { file: PathBuf, field: String, path: PathBuf, msg: String },
+    Asset {
+        file: PathBuf,
+        field: String,
+        path: PathBuf,
+        msg: String,
+    },
 
     /// Reading the scene file itself failed.
     #[error("cannot read scene {}: {io}", path.display())]

@@ -42,7 +42,11 @@ impl PixelAcc {
             return Rgb::ZERO;
         }
         let n = self.n as f64;
-        Rgb::new((self.sum[0] / n) as f32, (self.sum[1] / n) as f32, (self.sum[2] / n) as f32)
+        Rgb::new(
+            (self.sum[0] / n) as f32,
+            (self.sum[1] / n) as f32,
+            (self.sum[2] / n) as f32,
+        )
     }
 
     /// Variance of the mean (sample variance / n); 0 with fewer than 2 samples.
@@ -69,7 +73,11 @@ pub struct Film {
 
 impl Film {
     pub fn new(width: u32, height: u32) -> Self {
-        Film { width, height, pixels: vec![PixelAcc::default(); (width * height) as usize] }
+        Film {
+            width,
+            height,
+            pixels: vec![PixelAcc::default(); (width * height) as usize],
+        }
     }
 
     pub fn pixel(&self, x: u32, y: u32) -> &PixelAcc {
@@ -107,7 +115,10 @@ impl Film {
             AnyChannels::sort(list.into()),
         );
         let mut buf = std::io::Cursor::new(Vec::new());
-        Image::from_layer(layer).write().to_buffered(&mut buf).map_err(|e| e.to_string())?;
+        Image::from_layer(layer)
+            .write()
+            .to_buffered(&mut buf)
+            .map_err(|e| e.to_string())?;
         Ok(buf.into_inner())
     }
 
@@ -116,38 +127,56 @@ impl Film {
         let k = exposure.exp2();
         let enc = |c: f32| {
             let c = (c * k).clamp(0.0, 1.0);
-            let s = if c <= 0.003_130_8 { 12.92 * c } else { 1.055 * c.powf(1.0 / 2.4) - 0.055 };
+            let s = if c <= 0.003_130_8 {
+                12.92 * c
+            } else {
+                1.055 * c.powf(1.0 / 2.4) - 0.055
+            };
             (s * 255.0 + 0.5) as u8
         };
-        self.mean_image().iter().flat_map(|c| [enc(c.x), enc(c.y), enc(c.z)]).collect()
+        self.mean_image()
+            .iter()
+            .flat_map(|c| [enc(c.x), enc(c.y), enc(c.z)])
+            .collect()
     }
 
     pub fn png_bytes(&self, exposure: f32) -> Result<Vec<u8>, String> {
         use image::ImageEncoder;
         let mut buf = Vec::new();
         image::codecs::png::PngEncoder::new(&mut buf)
-            .write_image(&self.srgb8(exposure), self.width, self.height, image::ExtendedColorType::Rgb8)
+            .write_image(
+                &self.srgb8(exposure),
+                self.width,
+                self.height,
+                image::ExtendedColorType::Rgb8,
+            )
             .map_err(|e| e.to_string())?;
         Ok(buf)
     }
 
     pub fn write_exr(&self, path: &Path, with_variance: bool) -> Result<()> {
-        let bytes = self
-            .exr_bytes(with_variance)
-            .map_err(|msg| Error::Output { path: path.to_owned(), msg })?;
+        let bytes = self.exr_bytes(with_variance).map_err(|msg| Error::Output {
+            path: path.to_owned(),
+            msg,
+        })?;
         write_atomic(path, &bytes)
     }
 
     pub fn write_png(&self, path: &Path, exposure: f32) -> Result<()> {
-        let bytes =
-            self.png_bytes(exposure).map_err(|msg| Error::Output { path: path.to_owned(), msg })?;
+        let bytes = self.png_bytes(exposure).map_err(|msg| Error::Output {
+            path: path.to_owned(),
+            msg,
+        })?;
         write_atomic(path, &bytes)
     }
 }
 
 /// Writes `bytes` to a temporary file next to `path`, then renames it over `path`.
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
-    let err = |msg: String| Error::Output { path: path.to_owned(), msg };
+    let err = |msg: String| Error::Output {
+        path: path.to_owned(),
+        msg,
+    };
     let dir = match path.parent() {
         Some(d) if !d.as_os_str().is_empty() => d,
         _ => Path::new("."),
@@ -161,9 +190,7 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
         use std::os::unix::fs::PermissionsExt;
         b.permissions(std::fs::Permissions::from_mode(0o644));
     }
-    let mut tmp = b
-        .tempfile_in(dir)
-        .map_err(|e| err(e.to_string()))?;
+    let mut tmp = b.tempfile_in(dir).map_err(|e| err(e.to_string()))?;
     tmp.write_all(bytes).map_err(|e| err(e.to_string()))?;
     tmp.as_file().sync_all().map_err(|e| err(e.to_string()))?;
     tmp.persist(path).map_err(|e| err(e.error.to_string()))?;
@@ -194,7 +221,11 @@ pub fn read_exr(path: &Path) -> Result<(u32, u32, Vec<Rgb>, Option<Vec<Rgb>>), S
             .map(|c| c.sample_data.values_as_f32().collect())
     };
     let rgb = |p: &str| -> Option<Vec<Rgb>> {
-        let (r, g, b) = (get(&format!("{p}R"))?, get(&format!("{p}G"))?, get(&format!("{p}B"))?);
+        let (r, g, b) = (
+            get(&format!("{p}R"))?,
+            get(&format!("{p}G"))?,
+            get(&format!("{p}B"))?,
+        );
         Some((0..w * h).map(|i| Rgb::new(r[i], g[i], b[i])).collect())
     };
     let mean = rgb("").ok_or("no R, G, B channels")?;
@@ -231,7 +262,13 @@ mod tests {
         f.write_png(&dir.path().join("a.png"), 0.0).unwrap();
         let leftovers: Vec<_> = std::fs::read_dir(dir.path().join("sub"))
             .unwrap()
-            .filter(|e| e.as_ref().unwrap().file_name().to_string_lossy().ends_with(".tmp"))
+            .filter(|e| {
+                e.as_ref()
+                    .unwrap()
+                    .file_name()
+                    .to_string_lossy()
+                    .ends_with(".tmp")
+            })
             .collect();
         assert!(leftovers.is_empty());
     }

@@ -49,7 +49,14 @@ impl RayStats {
 /// light) or, with `None`, along `wi` to infinity. Towards a point, the ray is
 /// re-aimed from its offset origin so that it ends on the target itself even at
 /// grazing angles (pbrt-v4's `SpawnRayTo`), and stops just short of it.
-fn shadow(scene: &Scene, p: Vec3, ng: Vec3, wi: Vec3, target: Option<Vec3>, st: &mut RayStats) -> Rgb {
+fn shadow(
+    scene: &Scene,
+    p: Vec3,
+    ng: Vec3,
+    wi: Vec3,
+    target: Option<Vec3>,
+    st: &mut RayStats,
+) -> Rgb {
     const SHADOW_EPS: f32 = 1e-4;
     let mut o = offset_origin(p, ng, wi);
     let seg = |o: Vec3| match target {
@@ -73,12 +80,19 @@ fn shadow(scene: &Scene, p: Vec3, ng: Vec3, wi: Vec3, target: Option<Vec3>, st: 
         if tmax.is_nan() || tmax <= 0.0 {
             return tr;
         }
-        let Some(h) = scene.accel.intersect(o, d, tmax) else { return tr };
+        let Some(h) = scene.accel.intersect(o, d, tmax) else {
+            return tr;
+        };
         let mat = &scene.materials[scene.objects[h.object as usize].material as usize];
         if !mat.has_pass_through() {
             return Rgb::ZERO;
         }
-        let ctx = ShadingContext { p: h.p, uv: h.uv, front: d.dot(h.ng) < 0.0, footprint: 0.0 };
+        let ctx = ShadingContext {
+            p: h.p,
+            uv: h.uv,
+            front: d.dot(h.ng) < 0.0,
+            footprint: 0.0,
+        };
         tr *= mat.pass_through(&ctx, -d);
         if tr == Rgb::ZERO {
             return tr;
@@ -89,10 +103,20 @@ fn shadow(scene: &Scene, p: Vec3, ng: Vec3, wi: Vec3, target: Option<Vec3>, st: 
 }
 
 /// Radiance along a camera ray.
-pub fn radiance(scene: &Scene, ray: CameraRay, pixel_spread: f32, s: &mut Sampler, st: &mut RayStats) -> Rgb {
+pub fn radiance(
+    scene: &Scene,
+    ray: CameraRay,
+    pixel_spread: f32,
+    s: &mut Sampler,
+    st: &mut RayStats,
+) -> Rgb {
     let cfg = &scene.settings;
     let n_lights = scene.lights.len();
-    let sel_pdf = if n_lights > 0 { 1.0 / n_lights as f32 } else { 0.0 };
+    let sel_pdf = if n_lights > 0 {
+        1.0 / n_lights as f32
+    } else {
+        0.0
+    };
     let (mut o, mut d) = (ray.o, ray.d);
     let mut l = Rgb::ZERO;
     let mut beta = Rgb::ONE;
@@ -109,7 +133,11 @@ pub fn radiance(scene: &Scene, ray: CameraRay, pixel_spread: f32, s: &mut Sample
             if let Some(ei) = scene.env {
                 let env = &scene.lights[ei];
                 let le = env.env_le(d);
-                let w = if specular { 1.0 } else { power_heuristic(prev_pdf, env.env_pdf(d) * sel_pdf) };
+                let w = if specular {
+                    1.0
+                } else {
+                    power_heuristic(prev_pdf, env.env_pdf(d) * sel_pdf)
+                };
                 l += beta * le * w;
             }
             break;
@@ -117,24 +145,35 @@ pub fn radiance(scene: &Scene, ray: CameraRay, pixel_spread: f32, s: &mut Sample
         footprint += h.t * spread;
         let obj = scene.objects[h.object as usize];
         if let Some(li) = obj.light {
-            if let Light::Area(a) = &scene.lights[li as usize] {
-                let le = a.le(h.ng, -d);
-                if le != Rgb::ZERO {
-                    let w = if specular {
-                        1.0
-                    } else {
-                        power_heuristic(prev_pdf, a.pdf_solid_angle(prev_p, h.p, h.ng) * sel_pdf)
-                    };
-                    l += beta * le * w;
-                }
+            let (le, pdf) = match &scene.lights[li as usize] {
+                Light::Area(a) => (a.le(h.ng, -d), a.pdf_solid_angle(prev_p, h.p, h.ng)),
+                Light::Sphere(sl) => (sl.le(h.ng, -d), sl.pdf_solid_angle(prev_p, h.p, h.ng)),
+                _ => (Rgb::ZERO, 0.0),
+            };
+            if le != Rgb::ZERO {
+                let w = if specular {
+                    1.0
+                } else {
+                    power_heuristic(prev_pdf, pdf * sel_pdf)
+                };
+                l += beta * le * w;
             }
         }
         let mat = &scene.materials[obj.material as usize];
-        let ctx = ShadingContext { p: h.p, uv: h.uv, front: d.dot(h.ng) < 0.0, footprint };
+        let ctx = ShadingContext {
+            p: h.p,
+            uv: h.uv,
+            front: d.dot(h.ng) < 0.0,
+            footprint,
+        };
         let bsdf = mat.bsdf(&ctx);
         if mat.has_pass_through() {
             let tr = mat.pass_through(&ctx, -d);
-            let p_pass = if bsdf.is_none() { 1.0 } else { tr.max_element().clamp(0.0, 1.0) };
+            let p_pass = if bsdf.is_none() {
+                1.0
+            } else {
+                tr.max_element().clamp(0.0, 1.0)
+            };
             if p_pass > 0.0 && (p_pass >= 1.0 || s.next_1d() < p_pass) {
                 beta *= tr / p_pass;
                 crossings += 1;
@@ -178,7 +217,11 @@ pub fn radiance(scene: &Scene, ray: CameraRay, pixel_spread: f32, s: &mut Sample
                         let tr = shadow(scene, h.p, h.ng, ls.wi, target, st);
                         if tr != Rgb::ZERO {
                             let lp = ls.pdf * sel_pdf;
-                            let w = if ls.delta { 1.0 } else { power_heuristic(lp, bsdf.pdf(wo, wi)) };
+                            let w = if ls.delta {
+                                1.0
+                            } else {
+                                power_heuristic(lp, bsdf.pdf(wo, wi))
+                            };
                             l += beta * f * ls.li * tr * (w / lp);
                         }
                     }
@@ -189,7 +232,9 @@ pub fn radiance(scene: &Scene, ray: CameraRay, pixel_spread: f32, s: &mut Sample
         // Continue the path.
         let uc = s.next_1d();
         let u = s.next_2d();
-        let Some(bs) = bsdf.sample(wo, uc, u) else { break };
+        let Some(bs) = bsdf.sample(wo, uc, u) else {
+            break;
+        };
         let wi_w = frame.to_world(bs.wi);
         let same_geo = (h.ng.dot(wi_w) > 0.0) == (h.ng.dot(wo_w) > 0.0);
         if same_geo != (bs.wi.z * wo.z > 0.0) {

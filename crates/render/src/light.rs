@@ -2,14 +2,19 @@
 //! `radiance` in W/(m²·sr) (per linear RGB channel, as in pbrt-v4 and Mitsuba 3
 //! RGB modes).
 //!
-//! Area lights are emissive triangle meshes sampled uniformly by area, so the
-//! geometry that is sampled is exactly the geometry that is intersected.
+//! Rectangle lights are emissive triangle meshes sampled uniformly by area;
+//! sphere lights are analytic spheres sampled uniformly in the cone of
+//! directions they subtend (pbrt-v4), so the geometry that is sampled is
+//! exactly the geometry that is intersected.
 //! Environment directions use Mitsuba 3's equirectangular (lat-long) mapping in
 //! a y-up world, written out in [`EnvMap::dir_to_uv`]: image row 0 is the zenith
 //! (`+y`), the left edge (`u = 0`) looks along `−z` and the centre column along `+z`.
 
 use crate::distrib::{Distribution1D, Distribution2D};
-use crate::math::{luminance, sample_uniform_sphere, sample_uniform_triangle, Rgb, UNIFORM_SPHERE_PDF};
+use crate::geometry::Sphere;
+use crate::math::{
+    luminance, sample_uniform_sphere, sample_uniform_triangle, Frame, Rgb, UNIFORM_SPHERE_PDF,
+};
 use crate::texture::RgbImage;
 use glam::{Mat3, Vec3};
 use std::f32::consts::PI;
@@ -44,10 +49,18 @@ pub struct AreaLight {
 
 impl AreaLight {
     pub fn new(tris: Vec<[Vec3; 3]>, radiance: Rgb, two_sided: bool) -> Self {
-        let areas: Vec<f32> =
-            tris.iter().map(|[a, b, c]| 0.5 * (*b - *a).cross(*c - *a).length()).collect();
+        let areas: Vec<f32> = tris
+            .iter()
+            .map(|[a, b, c]| 0.5 * (*b - *a).cross(*c - *a).length())
+            .collect();
         let area = areas.iter().sum();
-        AreaLight { cdf: Distribution1D::new(&areas), tris, area, radiance, two_sided }
+        AreaLight {
+            cdf: Distribution1D::new(&areas),
+            tris,
+            area,
+            radiance,
+            two_sided,
+        }
     }
 
     /// Emitted radiance leaving the surface with normal `n` (front) in direction `w`.
@@ -70,6 +83,80 @@ impl AreaLight {
             return 0.0;
         }
         d2 / (cos * self.area)
+    }
+}
+
+/// An emitting analytic sphere (emits outwards).
+#[derive(Debug, Clone)]
+pub struct SphereLight {
+    pub sphere: Sphere,
+    pub radiance: Rgb,
+}
+
+impl SphereLight {
+    /// Emitted radiance leaving the surface point with outward normal `n` in direction `w`.
+    #[inline]
+    pub fn le(&self, n: Vec3, w: Vec3) -> Rgb {
+        if n.dot(w) > 0.0 {
+            self.radiance
+        } else {
+            Rgb::ZERO
+        }
+    }
+
+    /// Solid-angle pdf of [`SphereLight::sample`] producing the point `pl` (normal `nl`) from `p`.
+    pub fn pdf_solid_angle(&self, p: Vec3, pl: Vec3, nl: Vec3) -> f32 {
+        let s = &self.sphere;
+        let dc2 = (s.center - p).length_squared();
+        let r2 = s.radius * s.radius;
+        if dc2 <= r2 * 1.0001 {
+            // Inside (or on) the sphere: uniform area sampling.
+            let d = pl - p;
+            let cos = nl.dot(d).abs() / d.length();
+            return if cos > 0.0 {
+                d.length_squared() / (cos * s.area())
+            } else {
+                0.0
+            };
+        }
+        let sin2_max = r2 / dc2;
+        let one_minus_cos_max = if sin2_max < 0.000_685_23 {
+            sin2_max / 2.0
+        } else {
+            1.0 - (1.0 - sin2_max).max(0.0).sqrt()
+        };
+        1.0 / (2.0 * PI * one_minus_cos_max)
+    }
+
+    /// pbrt-v4's `Sphere::Sample(ctx, u)`: a point of the visible cap, uniform in solid angle.
+    pub fn sample(&self, p: Vec3, u: [f32; 2]) -> Option<(Vec3, Vec3, f32)> {
+        let s = &self.sphere;
+        let dc2 = (s.center - p).length_squared();
+        let r2 = s.radius * s.radius;
+        if dc2 <= r2 * 1.0001 {
+            let n = sample_uniform_sphere(u);
+            let pl = s.center + n * s.radius;
+            return Some((pl, n, self.pdf_solid_angle(p, pl, n)));
+        }
+        let sin_max = (r2 / dc2).sqrt();
+        let sin2_max = sin_max * sin_max;
+        let cos_max = (1.0 - sin2_max).max(0.0).sqrt();
+        let mut one_minus_cos_max = 1.0 - cos_max;
+        let mut cos_t = (cos_max - 1.0) * u[0] + 1.0;
+        let mut sin2_t = 1.0 - cos_t * cos_t;
+        if sin2_max < 0.000_685_23 {
+            sin2_t = sin2_max * u[0];
+            cos_t = (1.0 - sin2_t).sqrt();
+            one_minus_cos_max = sin2_max / 2.0;
+        }
+        let cos_a = sin2_t / sin_max + cos_t * (1.0 - sin2_t / sin2_max).max(0.0).sqrt();
+        let sin_a = (1.0 - cos_a * cos_a).max(0.0).sqrt();
+        let phi = u[1] * 2.0 * PI;
+        let w = Vec3::new(sin_a * phi.cos(), sin_a * phi.sin(), cos_a);
+        let frame = Frame::from_normal((s.center - p).normalize());
+        let n = frame.to_world(-w);
+        let pl = s.center + n * s.radius;
+        Some((pl, n, 1.0 / (2.0 * PI * one_minus_cos_max)))
     }
 }
 
@@ -150,10 +237,22 @@ impl EnvMap {
 /// The closed set of lights.
 #[derive(Debug, Clone)]
 pub enum Light {
-    Point { p: Vec3, intensity: Rgb },
-    Spot { p: Vec3, dir: Vec3, intensity: Rgb, cos_total: f32, cos_start: f32 },
+    Point {
+        p: Vec3,
+        intensity: Rgb,
+    },
+    Spot {
+        p: Vec3,
+        dir: Vec3,
+        intensity: Rgb,
+        cos_total: f32,
+        cos_start: f32,
+    },
     Area(AreaLight),
-    Constant { radiance: Rgb },
+    Sphere(SphereLight),
+    Constant {
+        radiance: Rgb,
+    },
     EnvMap(Box<EnvMap>),
 }
 
@@ -205,7 +304,13 @@ impl Light {
                     delta: true,
                 })
             }
-            Light::Spot { p: lp, dir, intensity, cos_total, cos_start } => {
+            Light::Spot {
+                p: lp,
+                dir,
+                intensity,
+                cos_total,
+                cos_start,
+            } => {
                 let d = *lp - p;
                 let d2 = d.length_squared();
                 let dist = d2.sqrt();
@@ -238,8 +343,34 @@ impl Light {
                 let wi = d / dist;
                 let li = a.le(n, -wi);
                 let pdf = a.pdf_solid_angle(p, pl, n);
-                (pdf > 0.0 && pdf.is_finite() && li != Rgb::ZERO)
-                    .then_some(LightSample { wi, li, pdf, dist, p: pl, n, delta: false })
+                (pdf > 0.0 && pdf.is_finite() && li != Rgb::ZERO).then_some(LightSample {
+                    wi,
+                    li,
+                    pdf,
+                    dist,
+                    p: pl,
+                    n,
+                    delta: false,
+                })
+            }
+            Light::Sphere(sl) => {
+                let (pl, n, pdf) = sl.sample(p, u)?;
+                let d = pl - p;
+                let dist = d.length();
+                if dist <= 0.0 {
+                    return None;
+                }
+                let wi = d / dist;
+                let li = sl.le(n, -wi);
+                (pdf > 0.0 && pdf.is_finite() && li != Rgb::ZERO).then_some(LightSample {
+                    wi,
+                    li,
+                    pdf,
+                    dist,
+                    p: pl,
+                    n,
+                    delta: false,
+                })
             }
             Light::Constant { radiance } => {
                 let wi = sample_uniform_sphere(u);
@@ -287,35 +418,96 @@ mod tests {
     #[test]
     fn envmap_sampling_pdf_consistent_and_normalised() {
         let (w, h) = (8u32, 4u32);
-        let data = (0..w * h).map(|i| Rgb::splat(1.0 + (i % 5) as f32)).collect();
-        let m = EnvMap::new(RgbImage { width: w, height: h, data }, 1.0, Mat3::IDENTITY);
+        let data = (0..w * h)
+            .map(|i| Rgb::splat(1.0 + (i % 5) as f32))
+            .collect();
+        let m = EnvMap::new(
+            RgbImage {
+                width: w,
+                height: h,
+                data,
+            },
+            1.0,
+            Mat3::IDENTITY,
+        );
         // ∫ pdf dω = 1 via uniform sphere quadrature.
         let n = 200;
         let mut s = 0.0;
         for i in 0..n {
             for j in 0..n {
-                let d = sample_uniform_sphere([(i as f32 + 0.5) / n as f32, (j as f32 + 0.5) / n as f32]);
+                let d = sample_uniform_sphere([
+                    (i as f32 + 0.5) / n as f32,
+                    (j as f32 + 0.5) / n as f32,
+                ]);
                 s += m.pdf(d) / UNIFORM_SPHERE_PDF;
             }
         }
-        assert!((s / (n * n) as f32 - 1.0).abs() < 0.01, "{}", s / (n * n) as f32);
+        assert!(
+            (s / (n * n) as f32 - 1.0).abs() < 0.01,
+            "{}",
+            s / (n * n) as f32
+        );
         for k in 0..50 {
-            let (d, _, p) = m.sample([(k as f32 + 0.3) / 50.0, ((k * 17) % 50) as f32 / 50.0 + 0.01]).unwrap();
+            let (d, _, p) = m
+                .sample([
+                    (k as f32 + 0.3) / 50.0,
+                    ((k * 17) % 50) as f32 / 50.0 + 0.01,
+                ])
+                .unwrap();
             assert!((m.pdf(d) - p).abs() < 1e-3 * p, "{} {}", m.pdf(d), p);
         }
+    }
+
+    /// Cone sampling integrates the subtended solid angle and its pdf matches.
+    #[test]
+    fn sphere_light_cone_sampling() {
+        let sphere = Sphere {
+            center: Vec3::new(0.0, 2.0, 0.0),
+            radius: 0.5,
+            rot: Mat3::IDENTITY,
+            flip: false,
+        };
+        let sl = SphereLight {
+            sphere,
+            radiance: Rgb::ONE,
+        };
+        let p = Vec3::ZERO;
+        let n = 64;
+        let mut e = 0.0f64;
+        for i in 0..n {
+            for j in 0..n {
+                let u = [(i as f32 + 0.5) / n as f32, (j as f32 + 0.5) / n as f32];
+                let (pl, nl, pdf) = sl.sample(p, u).unwrap();
+                assert!(((pl - sphere.center).length() - 0.5).abs() < 1e-5);
+                assert!(nl.dot(p - pl) > -1e-4, "sampled point must face p");
+                assert!((sl.pdf_solid_angle(p, pl, nl) - pdf).abs() < 1e-3 * pdf);
+                let wi = (pl - p).normalize();
+                e += (wi.y / pdf) as f64;
+            }
+        }
+        // Irradiance from a sphere of radiance 1: π sin²α = π / 16.
+        let e = e / (n * n) as f64;
+        assert!((e - PI as f64 / 16.0).abs() < 1e-3, "{e}");
     }
 
     #[test]
     fn area_light_pdf() {
         let a = AreaLight::new(
-            vec![[Vec3::ZERO, Vec3::X, Vec3::Y], [Vec3::X, Vec3::X + Vec3::Y, Vec3::Y]],
+            vec![
+                [Vec3::ZERO, Vec3::X, Vec3::Y],
+                [Vec3::X, Vec3::X + Vec3::Y, Vec3::Y],
+            ],
             Rgb::ONE,
             false,
         );
         assert!((a.area - 1.0).abs() < 1e-6);
         let p = Vec3::new(0.5, 0.5, 2.0);
-        let s = Light::Area(a.clone()).sample_li(p, 0.3, [0.5, 0.5]).unwrap();
+        let s = Light::Area(a.clone())
+            .sample_li(p, 0.3, [0.5, 0.5])
+            .unwrap();
         assert!((s.pdf - a.pdf_solid_angle(p, s.p, s.n)).abs() < 1e-5);
-        assert!(Light::Area(a).sample_li(Vec3::new(0.5, 0.5, -2.0), 0.3, [0.5, 0.5]).is_none());
+        assert!(Light::Area(a)
+            .sample_li(Vec3::new(0.5, 0.5, -2.0), 0.3, [0.5, 0.5])
+            .is_none());
     }
 }

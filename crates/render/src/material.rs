@@ -11,6 +11,11 @@
 //!   [`Material::Null`] surface) is a *pass-through* lobe: it is not part of
 //!   the BSDF but is returned by [`Material::pass_through`], so the integrator
 //!   can continue the ray unchanged and shadow rays can be attenuated by it.
+//!   [`Material::bsdf`] is the *rest* of the full BSDF, not conditioned on
+//!   missing the gap: a surface with coverage `c` returns `c · f` and passes
+//!   `1 − c`, and the two together conserve energy.
+//! - The local frame's `+x` follows `dp/du` (the cloth's weft, `+u`), `+y` is
+//!   `+v` (warp) up to orthogonalisation.
 
 use crate::math::{cosine_hemisphere_pdf, luminance, sample_cosine_hemisphere, Rgb};
 use crate::texture::Texture;
@@ -90,7 +95,12 @@ impl Bsdf {
             Bsdf::Diffuse { albedo } => {
                 wi.z *= side;
                 let pdf = cosine_hemisphere_pdf(wi.z.abs());
-                (pdf > 0.0).then_some(BsdfSample { wi, f: albedo * FRAC_1_PI, pdf, delta: false })
+                (pdf > 0.0).then_some(BsdfSample {
+                    wi,
+                    f: albedo * FRAC_1_PI,
+                    pdf,
+                    delta: false,
+                })
             }
             Bsdf::DiffuseTransmitter { r, t } => {
                 let pr = reflect_probability(r, t);
@@ -99,7 +109,12 @@ impl Bsdf {
                 let p_lobe = if reflect { pr } else { 1.0 - pr };
                 let pdf = p_lobe * cosine_hemisphere_pdf(wi.z.abs());
                 let f = if reflect { r } else { t } * FRAC_1_PI;
-                (pdf > 0.0).then_some(BsdfSample { wi, f, pdf, delta: false })
+                (pdf > 0.0).then_some(BsdfSample {
+                    wi,
+                    f,
+                    pdf,
+                    delta: false,
+                })
             }
         }
     }
@@ -117,8 +132,16 @@ fn reflect_probability(r: Rgb, t: Rgb) -> f32 {
 /// The closed set of materials. The cloth model joins here.
 #[derive(Clone, Debug)]
 pub enum Material {
-    Diffuse { albedo: Texture },
-    DiffuseTransmitter { reflectance: Texture, transmittance: Texture },
+    /// `coverage` < 1: the rest passes straight through.
+    Diffuse {
+        albedo: Texture,
+        coverage: f32,
+    },
+    DiffuseTransmitter {
+        reflectance: Texture,
+        transmittance: Texture,
+        coverage: f32,
+    },
     /// No scattering at all: rays and shadow rays pass straight through.
     Null,
 }
@@ -127,13 +150,17 @@ impl Material {
     /// The BSDF at a hit, or `None` when the surface only passes light through.
     pub fn bsdf(&self, ctx: &ShadingContext) -> Option<Bsdf> {
         match self {
-            Material::Diffuse { albedo } => Some(Bsdf::Diffuse { albedo: albedo.eval(ctx.uv) }),
-            Material::DiffuseTransmitter { reflectance, transmittance } => {
-                Some(Bsdf::DiffuseTransmitter {
-                    r: reflectance.eval(ctx.uv),
-                    t: transmittance.eval(ctx.uv),
-                })
-            }
+            Material::Diffuse { albedo, coverage } => Some(Bsdf::Diffuse {
+                albedo: albedo.eval(ctx.uv) * *coverage,
+            }),
+            Material::DiffuseTransmitter {
+                reflectance,
+                transmittance,
+                coverage,
+            } => Some(Bsdf::DiffuseTransmitter {
+                r: reflectance.eval(ctx.uv) * *coverage,
+                t: transmittance.eval(ctx.uv) * *coverage,
+            }),
             Material::Null => None,
         }
     }
@@ -143,13 +170,20 @@ impl Material {
     pub fn pass_through(&self, _ctx: &ShadingContext, _wo: Vec3) -> Rgb {
         match self {
             Material::Null => Rgb::ONE,
-            Material::Diffuse { .. } | Material::DiffuseTransmitter { .. } => Rgb::ZERO,
+            Material::Diffuse { coverage, .. } | Material::DiffuseTransmitter { coverage, .. } => {
+                Rgb::splat(1.0 - coverage)
+            }
         }
     }
 
     /// Cheap test: can this material ever pass light straight through?
     pub fn has_pass_through(&self) -> bool {
-        matches!(self, Material::Null)
+        match self {
+            Material::Null => true,
+            Material::Diffuse { coverage, .. } | Material::DiffuseTransmitter { coverage, .. } => {
+                *coverage < 1.0
+            }
+        }
     }
 }
 
@@ -173,8 +207,13 @@ mod tests {
     #[test]
     fn sample_matches_eval_and_pdf() {
         let bsdfs = [
-            Bsdf::Diffuse { albedo: Rgb::splat(0.7) },
-            Bsdf::DiffuseTransmitter { r: Rgb::splat(0.3), t: Rgb::splat(0.6) },
+            Bsdf::Diffuse {
+                albedo: Rgb::splat(0.7),
+            },
+            Bsdf::DiffuseTransmitter {
+                r: Rgb::splat(0.3),
+                t: Rgb::splat(0.6),
+            },
         ];
         let wo = Vec3::new(0.3, -0.2, 0.9).normalize();
         for b in bsdfs {
@@ -182,7 +221,10 @@ mod tests {
             let n = 4096;
             for k in 0..n {
                 let uc = ((k * 7919) % n) as f32 / n as f32;
-                let u = [(k % 64) as f32 / 64.0 + 0.5 / 64.0, (k / 64) as f32 / 64.0 + 0.5 / 64.0];
+                let u = [
+                    (k % 64) as f32 / 64.0 + 0.5 / 64.0,
+                    (k / 64) as f32 / 64.0 + 0.5 / 64.0,
+                ];
                 for wo in [wo, -wo] {
                     let s = b.sample(wo, uc, u).unwrap();
                     assert!((b.f(wo, s.wi) - s.f).abs().max_element() < 1e-6);
@@ -197,7 +239,10 @@ mod tests {
                 Bsdf::Diffuse { albedo } => albedo,
                 Bsdf::DiffuseTransmitter { r, t } => r + t,
             };
-            assert!((albedo - expect).abs().max_element() < 1e-3, "{albedo} vs {expect}");
+            assert!(
+                (albedo - expect).abs().max_element() < 1e-3,
+                "{albedo} vs {expect}"
+            );
             // pdf integrates to one over the sphere.
             let mut total = 0.0;
             for d in dirs() {
@@ -214,7 +259,10 @@ mod tests {
         let d = Bsdf::Diffuse { albedo: Rgb::ONE };
         assert!(d.f(Vec3::new(0.0, 0.0, -1.0), Vec3::new(0.0, 0.6, -0.8)).x > 0.0);
         assert_eq!(d.f(Vec3::Z, -Vec3::Z), Rgb::ZERO);
-        let t = Bsdf::DiffuseTransmitter { r: Rgb::ZERO, t: Rgb::ONE };
+        let t = Bsdf::DiffuseTransmitter {
+            r: Rgb::ZERO,
+            t: Rgb::ONE,
+        };
         assert_eq!(t.f(Vec3::Z, Vec3::Z), Rgb::ZERO);
         assert!(t.f(Vec3::Z, -Vec3::Z).x > 0.0);
     }

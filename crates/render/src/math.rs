@@ -39,7 +39,11 @@ impl Frame {
             return Self::from_normal(n);
         }
         let s = s / len;
-        Frame { s, t: n.cross(s), n }
+        Frame {
+            s,
+            t: n.cross(s),
+            n,
+        }
     }
 
     #[inline]
@@ -130,7 +134,12 @@ mod tests {
 
     #[test]
     fn frame_is_orthonormal() {
-        for n in [Vec3::Z, -Vec3::Z, Vec3::new(0.3, -0.5, 0.8).normalize(), Vec3::X] {
+        for n in [
+            Vec3::Z,
+            -Vec3::Z,
+            Vec3::new(0.3, -0.5, 0.8).normalize(),
+            Vec3::X,
+        ] {
             let f = Frame::from_normal(n);
             assert!((f.s.dot(f.t)).abs() < 1e-5 && (f.s.dot(f.n)).abs() < 1e-5);
             assert!((f.s.cross(f.t) - f.n).length() < 1e-5);

@@ -96,10 +96,16 @@ pub fn effective_settings(scene: &Scene, o: &RenderOptions) -> Result<Settings> 
         s.seed = seed;
     }
     if s.width == 0 || s.height == 0 || s.width > 32768 || s.height > 32768 {
-        return Err(Error::Option { option: "width/height", msg: format!("must be 1..=32768, got {}x{}", s.width, s.height) });
+        return Err(Error::Option {
+            option: "width/height",
+            msg: format!("must be 1..=32768, got {}x{}", s.width, s.height),
+        });
     }
     if s.spp == 0 {
-        return Err(Error::Option { option: "spp", msg: "must be >= 1".into() });
+        return Err(Error::Option {
+            option: "spp",
+            msg: "must be >= 1".into(),
+        });
     }
     Ok(s)
 }
@@ -109,11 +115,17 @@ pub fn render(scene: &Scene, opts: &RenderOptions) -> Result<RenderOutput> {
     let settings = effective_settings(scene, opts)?;
     let camera = scene
         .camera_for(settings.width, settings.height)
-        .map_err(|msg| Error::Option { option: "camera", msg })?;
+        .map_err(|msg| Error::Option {
+            option: "camera",
+            msg,
+        })?;
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(opts.threads)
         .build()
-        .map_err(|e| Error::Option { option: "threads", msg: e.to_string() })?;
+        .map_err(|e| Error::Option {
+            option: "threads",
+            msg: e.to_string(),
+        })?;
     let (w, h) = (settings.width, settings.height);
     let mut tiles: Vec<Tile> = Vec::new();
     for y0 in (0..h).step_by(TILE as usize) {
@@ -145,7 +157,11 @@ pub fn render(scene: &Scene, opts: &RenderOptions) -> Result<RenderOutput> {
     } else {
         indicatif::ProgressBar::hidden()
     };
-    let cancelled = || opts.cancel.as_ref().is_some_and(|c| c.load(Ordering::Relaxed));
+    let cancelled = || {
+        opts.cancel
+            .as_ref()
+            .is_some_and(|c| c.load(Ordering::Relaxed))
+    };
     let start = Instant::now();
     let mut was_cancelled = false;
     let mut s0 = 0;
@@ -169,7 +185,8 @@ pub fn render(scene: &Scene, opts: &RenderOptions) -> Result<RenderOutput> {
                             let j = smp.next_2d();
                             let lens = smp.next_2d();
                             let ray = camera.ray(px as f32 + j[0], py as f32 + j[1], lens);
-                            let c = radiance(scene, ray, camera.pixel_spread, &mut smp, &mut t.rays);
+                            let c =
+                                radiance(scene, ray, camera.pixel_spread, &mut smp, &mut t.rays);
                             accumulate(acc, c, &mut t.nonfinite);
                         }
                     }
@@ -196,7 +213,15 @@ pub fn render(scene: &Scene, opts: &RenderOptions) -> Result<RenderOutput> {
         nonfinite += t.nonfinite;
     }
     let samples = film.pixels.iter().map(|p| p.n as u64).sum();
-    Ok(RenderOutput { film, settings, elapsed, samples, nonfinite, rays, cancelled: was_cancelled })
+    Ok(RenderOutput {
+        film,
+        settings,
+        elapsed,
+        samples,
+        nonfinite,
+        rays,
+        cancelled: was_cancelled,
+    })
 }
 
 #[cfg(test)]
@@ -227,13 +252,33 @@ mod tests {
     #[test]
     fn overrides_apply_and_are_checked() {
         let scene = Scene::from_str(SCENE, Path::new("t.ron")).unwrap();
-        let o = RenderOptions { width: Some(7), height: Some(5), spp: Some(2), threads: 1, ..Default::default() };
+        let o = RenderOptions {
+            width: Some(7),
+            height: Some(5),
+            spp: Some(2),
+            threads: 1,
+            ..Default::default()
+        };
         let out = render(&scene, &o).unwrap();
         assert_eq!((out.film.width, out.film.height, out.samples), (7, 5, 70));
         assert!(out.rays.closest >= 70);
-        let e = render(&scene, &RenderOptions { spp: Some(0), ..Default::default() }).unwrap_err();
+        let e = render(
+            &scene,
+            &RenderOptions {
+                spp: Some(0),
+                ..Default::default()
+            },
+        )
+        .unwrap_err();
         assert_eq!(e.to_string(), "invalid render option spp: must be >= 1");
-        let e = render(&scene, &RenderOptions { width: Some(0), ..Default::default() }).unwrap_err();
+        let e = render(
+            &scene,
+            &RenderOptions {
+                width: Some(0),
+                ..Default::default()
+            },
+        )
+        .unwrap_err();
         assert!(e.to_string().contains("width/height"), "{e}");
     }
 
@@ -241,13 +286,28 @@ mod tests {
     fn cancelled_render_returns_what_is_done() {
         let scene = Scene::from_str(SCENE, Path::new("t.ron")).unwrap();
         let cancel = Arc::new(AtomicBool::new(true));
-        let o = RenderOptions { threads: 1, cancel: Some(cancel), ..Default::default() };
+        let o = RenderOptions {
+            threads: 1,
+            cancel: Some(cancel),
+            ..Default::default()
+        };
         let out = render(&scene, &o).unwrap();
         assert!(out.cancelled);
         assert_eq!(out.samples, 0);
-        assert!(out.film.pixels.iter().all(|p| p.n == 0 && p.mean() == Rgb::ZERO));
+        assert!(out
+            .film
+            .pixels
+            .iter()
+            .all(|p| p.n == 0 && p.mean() == Rgb::ZERO));
         // Pixels with samples are plain means even when rounds were cut short.
-        let full = render(&scene, &RenderOptions { threads: 1, ..Default::default() }).unwrap();
+        let full = render(
+            &scene,
+            &RenderOptions {
+                threads: 1,
+                ..Default::default()
+            },
+        )
+        .unwrap();
         assert!(!full.cancelled && full.samples == 20 * 12 * 8);
     }
 }

@@ -27,7 +27,12 @@ pub fn hash_u32(mut x: u32) -> u32 {
 /// Hashes several words into one.
 #[inline]
 pub fn hash_combine(seed: u32, v: u32) -> u32 {
-    hash_u32(seed ^ v.wrapping_add(0x9e37_79b9).wrapping_add(seed << 6).wrapping_add(seed >> 2))
+    hash_u32(
+        seed ^ v
+            .wrapping_add(0x9e37_79b9)
+            .wrapping_add(seed << 6)
+            .wrapping_add(seed >> 2),
+    )
 }
 
 #[inline]
@@ -84,11 +89,25 @@ const fn sobol_dim1_tables() -> [[u32; 256]; 4] {
     t
 }
 
-static SOBOL_DIM1: [[u32; 256]; 4] = sobol_dim1_tables();
+const fn reversed(mut t: [[u32; 256]; 4]) -> [[u32; 256]; 4] {
+    let mut b = 0;
+    while b < 4 {
+        let mut x = 0;
+        while x < 256 {
+            t[b][x] = t[b][x].reverse_bits();
+            x += 1;
+        }
+        b += 1;
+    }
+    t
+}
+
+/// `reverse_bits(sobol_dim1(i))`, a byte of `i` at a time.
+static SOBOL_DIM1_REV: [[u32; 256]; 4] = reversed(sobol_dim1_tables());
 
 #[inline]
-fn sobol_dim1(i: u32) -> u32 {
-    let t = &SOBOL_DIM1;
+fn sobol_dim1_reversed(i: u32) -> u32 {
+    let t = &SOBOL_DIM1_REV;
     t[0][(i & 0xff) as usize]
         ^ t[1][((i >> 8) & 0xff) as usize]
         ^ t[2][((i >> 16) & 0xff) as usize]
@@ -116,7 +135,11 @@ impl Sampler {
     /// Starts the stream for sample `index` of pixel `(px, py)` under `seed`.
     pub fn new(px: u32, py: u32, index: u32, seed: u32) -> Self {
         let pixel_seed = hash_combine(hash_combine(hash_u32(seed ^ 0x5bd1_e995), px), py);
-        Sampler { pixel_seed, index, dim: 0 }
+        Sampler {
+            pixel_seed,
+            index,
+            dim: 0,
+        }
     }
 
     /// The pair of values at dimension pair `pair` (a pure function).
@@ -128,10 +151,12 @@ impl Sampler {
             return [to_unit(a), to_unit(hash_u32(a ^ 0x68e3_1da4))];
         }
         let i = nested_uniform_scramble(self.index, s);
-        let x = i.reverse_bits();
-        let y = sobol_dim1(i);
-        let x = nested_uniform_scramble(x, hash_combine(s, 0xa511_e9b3));
-        let y = nested_uniform_scramble(y, hash_combine(s, 0x63d8_3595));
+        // Owen scrambling works on bit-reversed values; van der Corput is the reversed
+        // index and the Sobol table is stored reversed, so each dimension needs one
+        // reversal instead of three (same bits as scrambling the plain values).
+        let x = laine_karras_permutation(i, hash_combine(s, 0xa511_e9b3)).reverse_bits();
+        let y = laine_karras_permutation(sobol_dim1_reversed(i), hash_combine(s, 0x63d8_3595))
+            .reverse_bits();
         [to_unit(x), to_unit(y)]
     }
 
@@ -168,7 +193,7 @@ mod tests {
             r
         };
         for i in (0..5000u32).chain([u32::MAX, 0x8000_0001, 0x1234_5678]) {
-            assert_eq!(sobol_dim1(i), slow(i));
+            assert_eq!(sobol_dim1_reversed(i), slow(i).reverse_bits());
         }
     }
 

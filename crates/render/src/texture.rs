@@ -29,7 +29,10 @@ impl RgbImage {
     pub fn load(path: &Path) -> Result<RgbImage, String> {
         let img = image::open(path).map_err(|e| e.to_string())?;
         let linear_input = matches!(
-            path.extension().and_then(|e| e.to_str()).map(|e| e.to_ascii_lowercase()).as_deref(),
+            path.extension()
+                .and_then(|e| e.to_str())
+                .map(|e| e.to_ascii_lowercase())
+                .as_deref(),
             Some("exr") | Some("hdr")
         );
         let rgb = img.to_rgb32f();
@@ -44,11 +47,19 @@ impl RgbImage {
                 if linear_input {
                     c
                 } else {
-                    Rgb::new(srgb_to_linear(c.x), srgb_to_linear(c.y), srgb_to_linear(c.z))
+                    Rgb::new(
+                        srgb_to_linear(c.x),
+                        srgb_to_linear(c.y),
+                        srgb_to_linear(c.z),
+                    )
                 }
             })
             .collect();
-        Ok(RgbImage { width, height, data })
+        Ok(RgbImage {
+            width,
+            height,
+            data,
+        })
     }
 
     #[inline]
@@ -75,7 +86,11 @@ impl RgbImage {
 #[derive(Debug, Clone)]
 pub enum Texture {
     Constant(Rgb),
-    Image { image: Arc<RgbImage>, scale: Rgb, uv_scale: Vec2 },
+    Image {
+        image: Arc<RgbImage>,
+        scale: Rgb,
+        uv_scale: Vec2,
+    },
 }
 
 impl Texture {
@@ -83,7 +98,11 @@ impl Texture {
     pub fn eval(&self, uv: Vec2) -> Rgb {
         match self {
             Texture::Constant(c) => *c,
-            Texture::Image { image, scale, uv_scale } => image.bilinear(uv * *uv_scale) * *scale,
+            Texture::Image {
+                image,
+                scale,
+                uv_scale,
+            } => image.bilinear(uv * *uv_scale) * *scale,
         }
     }
 
@@ -101,7 +120,11 @@ impl Texture {
         match self {
             Texture::Constant(c) => *c,
             Texture::Image { image, scale, .. } => {
-                image.data.iter().fold(Rgb::splat(f32::INFINITY), |m, c| m.min(*c)) * *scale
+                image
+                    .data
+                    .iter()
+                    .fold(Rgb::splat(f32::INFINITY), |m, c| m.min(*c))
+                    * *scale
             }
         }
     }
@@ -114,11 +137,19 @@ mod tests {
     #[test]
     fn bilinear_repeat_and_v_up() {
         // 2x1 image: left red, right green; 1x2: top white, bottom black.
-        let img = RgbImage { width: 1, height: 2, data: vec![Rgb::ONE, Rgb::ZERO] };
+        let img = RgbImage {
+            width: 1,
+            height: 2,
+            data: vec![Rgb::ONE, Rgb::ZERO],
+        };
         assert_eq!(img.bilinear(Vec2::new(0.5, 0.75)), Rgb::ONE);
         assert_eq!(img.bilinear(Vec2::new(0.5, 0.25)), Rgb::ZERO);
         assert_eq!(img.bilinear(Vec2::new(3.5, 1.25)), Rgb::ZERO);
-        let img = RgbImage { width: 2, height: 1, data: vec![Rgb::X, Rgb::Y] };
+        let img = RgbImage {
+            width: 2,
+            height: 1,
+            data: vec![Rgb::X, Rgb::Y],
+        };
         let c = img.bilinear(Vec2::new(0.5, 0.5));
         assert!((c - Rgb::new(0.5, 0.5, 0.0)).length() < 1e-6);
     }

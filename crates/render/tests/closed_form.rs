@@ -22,9 +22,14 @@ fn diffuse_plane_under_point_light() {
     let albedo = Rgb::new(0.6, 0.5, 0.4);
     let light = Vec3::new(0.5, 2.0, -0.25);
     let eye = Vec3::new(0.0, 3.0, 3.0);
-    for x in [Vec3::ZERO, Vec3::new(1.0, 0.0, 0.5), Vec3::new(-2.0, 0.0, -1.0)] {
+    for x in [
+        Vec3::ZERO,
+        Vec3::new(1.0, 0.0, 0.5),
+        Vec3::new(-2.0, 0.0, -1.0),
+    ] {
         let d = light - x;
-        let expect = albedo / PI * Rgb::new(10.0, 20.0, 30.0) * (d.y / d.length()) / d.length_squared();
+        let expect =
+            albedo / PI * Rgb::new(10.0, 20.0, 30.0) * (d.y / d.length()) / d.length_squared();
         let (got, _) = trace(&s, eye, x - eye, 4);
         assert_close(got, expect, 1e-4, &format!("point {x}"));
     }
@@ -36,8 +41,14 @@ fn diffuse_plane_under_point_light() {
         let r = cam.ray(px as f32 + 0.5, py as f32 + 0.5, [0.5, 0.5]);
         let x = r.o + r.d * (-r.o.y / r.d.y);
         let d = light - x;
-        let expect = albedo / PI * Rgb::new(10.0, 20.0, 30.0) * (d.y / d.length()) / d.length_squared();
-        assert_close(out.film.pixel(px, py).mean(), expect, 0.02, &format!("pixel {px},{py}"));
+        let expect =
+            albedo / PI * Rgb::new(10.0, 20.0, 30.0) * (d.y / d.length()) / d.length_squared();
+        assert_close(
+            out.film.pixel(px, py).mean(),
+            expect,
+            0.02,
+            &format!("pixel {px},{py}"),
+        );
     }
 }
 
@@ -51,7 +62,10 @@ fn furnace_check(text: &str, env: f32) {
         for c in 0..3 {
             total += m[c] as f64;
             if v[c] == 0.0 {
-                assert!((m[c] - env).abs() < 1e-5, "pixel {i}: {m} with zero variance");
+                assert!(
+                    (m[c] - env).abs() < 1e-5,
+                    "pixel {i}: {m} with zero variance"
+                );
             } else {
                 let z = (m[c] - env) / v[c].sqrt();
                 assert!(z.abs() < 5.0, "pixel {i}: mean {m}, var {v}, z = {z}");
@@ -59,10 +73,14 @@ fn furnace_check(text: &str, env: f32) {
         }
     }
     let avg = total / (3 * out.film.pixels.len()) as f64;
-    assert!((avg - env as f64).abs() < 0.01 * env as f64, "image mean {avg}");
+    assert!(
+        (avg - env as f64).abs() < 0.01 * env as f64,
+        "image mean {avg}"
+    );
 }
 
-/// White furnace: an albedo-1 diffuse sphere and an R + T = 1 transmitter sheet inside a
+/// White furnace: an albedo-1 diffuse sphere, an R + T = 1 transmitter sheet and two
+/// sheer (coverage < 1: scattering plus a delta pass-through lobe) sheets inside a
 /// constant environment render the environment radiance everywhere (z-test per pixel).
 #[test]
 fn white_furnace() {
@@ -74,11 +92,16 @@ fn white_furnace() {
         materials: {
             "white": Diffuse(albedo: Rgb(1, 1, 1)),
             "sheet": DiffuseTransmitter(reflectance: Rgb(0.4, 0.4, 0.4), transmittance: Rgb(0.6, 0.6, 0.6)),
+            "sheer": DiffuseTransmitter(reflectance: Rgb(0.3, 0.3, 0.3), transmittance: Rgb(0.7, 0.7, 0.7), coverage: 0.6),
+            "veil": Diffuse(albedo: Rgb(1, 1, 1), coverage: 0.3),
         },
         shapes: [
             (shape: Sphere(radius: 1), material: "white", transform: [Translate((-0.6, 0, 0))]),
             (shape: Rectangle(width: 1, height: 1.5), material: "sheet",
              transform: [RotateY(60), Translate((1.0, 0, 0.5))]),
+            (shape: Rectangle(width: 1.2, height: 1.2), material: "sheer",
+             transform: [RotateX(20), Translate((0.3, -0.6, 1.5))]),
+            (shape: Rectangle(width: 3, height: 3), material: "veil", transform: [Translate((0, 0, 2))]),
         ],
         lights: [ Constant(radiance: (0.5, 0.5, 0.5)) ],
     )"#,
@@ -101,20 +124,31 @@ fn area_light_seen_directly() {
     let back = text.replace("from: (0, 0, 3)", "from: (0, 0, -3)");
     let out = run(&scene(&back), 1);
     assert!(out.film.pixels.iter().all(|p| p.mean() == Rgb::ZERO));
-    let two = back.replace("radiance: (2, 3, 4)", "radiance: (2, 3, 4), two_sided: true");
+    let two = back.replace(
+        "radiance: (2, 3, 4)",
+        "radiance: (2, 3, 4), two_sided: true",
+    );
     let out = run(&scene(&two), 1);
-    assert!(out.film.pixels.iter().all(|p| (p.mean() - Rgb::new(2.0, 3.0, 4.0)).abs().max_element() < 1e-6));
+    assert!(out
+        .film
+        .pixels
+        .iter()
+        .all(|p| (p.mean() - Rgb::new(2.0, 3.0, 4.0)).abs().max_element() < 1e-6));
     // Seen through a Null (pass-through) sheet: unchanged.
     let null = text.replace(
         "lights:",
         r#"materials: { "air": Null }, shapes: [ (shape: Rectangle(width: 9, height: 9), material: "air", transform: [Translate((0, 0, 1))]) ], lights:"#,
     );
     let out = run(&scene(&null), 1);
-    assert!(out.film.pixels.iter().all(|p| (p.mean() - Rgb::new(2.0, 3.0, 4.0)).abs().max_element() < 1e-6));
+    assert!(out
+        .film
+        .pixels
+        .iter()
+        .all(|p| (p.mean() - Rgb::new(2.0, 3.0, 4.0)).abs().max_element() < 1e-6));
 }
 
 /// A diffuse plane right below a spherical area light (radius R, centre at distance d):
-/// E = π L (R/d)², so L_out = ρ L (R/d)². Exercises area sampling and MIS together.
+/// E = π L (R/d)², so L_out = ρ L (R/d)². Exercises light sampling and MIS together.
 #[test]
 fn diffuse_plane_under_sphere_light() {
     let s = scene(
@@ -124,13 +158,18 @@ fn diffuse_plane_under_sphere_light() {
         integrator: (max_depth: 1),
         materials: { "m": Diffuse(albedo: Rgb(0.5, 0.5, 0.5)) },
         shapes: [ (shape: Rectangle(width: 20, height: 20), material: "m", transform: [RotateX(-90)]) ],
-        lights: [ Sphere(center: (0, 2, 0), radius: 0.5, radiance: (4, 4, 4), segments: 256) ],
+        lights: [ Sphere(center: (0, 2, 0), radius: 0.5, radiance: (4, 4, 4)) ],
     )"#,
     );
-    let (got, var) = trace(&s, Vec3::new(0.0, 3.0, 3.0), -Vec3::new(0.0, 3.0, 3.0), 1 << 14);
+    let (got, var) = trace(
+        &s,
+        Vec3::new(0.0, 3.0, 3.0),
+        -Vec3::new(0.0, 3.0, 3.0),
+        1 << 14,
+    );
     let expect = Rgb::splat(0.5 * 4.0 * 0.0625);
-    // 0.3%: the tessellated sphere is 0.01% smaller; grazing shadow rays once cost 0.8%.
-    assert_close(got, expect, 0.003, "sphere light");
+    // 0.1%: grazing shadow rays towards a tessellated light once cost 0.8% here.
+    assert_close(got, expect, 0.001, "sphere light");
     assert!(var.x > 0.0);
 }
 
@@ -147,11 +186,21 @@ fn transmitter_between_light_and_camera() {
     )"#;
     let s = scene(text);
     let (got, _) = trace(&s, Vec3::new(0.0, 0.0, 3.0), -Vec3::Z, 16);
-    assert_close(got, Rgb::new(0.7, 0.5, 0.3) / PI * 8.0 / 4.0, 1e-4, "transmitted");
+    assert_close(
+        got,
+        Rgb::new(0.7, 0.5, 0.3) / PI * 8.0 / 4.0,
+        1e-4,
+        "transmitted",
+    );
     // Off axis: cos θ / r².
     let x = Vec3::new(1.0, 0.5, 0.0);
     let d = Vec3::new(0.0, 0.0, -2.0) - x;
-    let (got, _) = trace(&s, Vec3::new(0.0, 0.0, 3.0), x - Vec3::new(0.0, 0.0, 3.0), 4);
+    let (got, _) = trace(
+        &s,
+        Vec3::new(0.0, 0.0, 3.0),
+        x - Vec3::new(0.0, 0.0, 3.0),
+        4,
+    );
     let expect = Rgb::new(0.7, 0.5, 0.3) / PI * 8.0 * (2.0 / d.length()) / d.length_squared();
     assert_close(got, expect, 1e-4, "transmitted off axis");
     // Same sheet viewed from the light's side, light behind the camera: reflectance 0 → black.
@@ -198,7 +247,8 @@ fn uniform_envmap_furnace() {
     )"#;
     let s = clothc_render::Scene::from_str(text, &dir.path().join("s.ron")).unwrap();
     let out = run(&s, 2);
-    let mean: f32 = out.film.pixels.iter().map(|p| p.mean().x).sum::<f32>() / out.film.pixels.len() as f32;
+    let mean: f32 =
+        out.film.pixels.iter().map(|p| p.mean().x).sum::<f32>() / out.film.pixels.len() as f32;
     assert!((mean - 0.5).abs() < 0.005, "{mean}");
 }
 
@@ -216,7 +266,7 @@ fn convergence_rate() {
             (shape: Rectangle(width: 10, height: 10), material: "white", transform: [RotateX(-90)]),
         ],
         lights: [
-            Sphere(center: (1, 2.5, 1), radius: 0.3, radiance: (10, 10, 10), segments: 16),
+            Sphere(center: (1, 2.5, 1), radius: 0.3, radiance: (10, 10, 10)),
             Constant(radiance: (0.2, 0.2, 0.2)),
         ],
     )"#;
@@ -224,7 +274,12 @@ fn convergence_rate() {
     let render_at = |spp: u32, seed: u32| {
         clothc_render::render(
             &s,
-            &clothc_render::RenderOptions { spp: Some(spp), seed: Some(seed), threads: 2, ..Default::default() },
+            &clothc_render::RenderOptions {
+                spp: Some(spp),
+                seed: Some(seed),
+                threads: 2,
+                ..Default::default()
+            },
         )
         .unwrap()
         .film
@@ -236,7 +291,11 @@ fn convergence_rate() {
         let mut acc = 0.0f64;
         for seed in 0..4 {
             let img = render_at(spp, seed);
-            let e: f64 = img.iter().zip(&reference).map(|(a, b)| ((*a - *b).length_squared()) as f64).sum();
+            let e: f64 = img
+                .iter()
+                .zip(&reference)
+                .map(|(a, b)| ((*a - *b).length_squared()) as f64)
+                .sum();
             acc += e / img.len() as f64;
         }
         (acc / 4.0).sqrt()
@@ -245,7 +304,10 @@ fn convergence_rate() {
     let ratio = e4 / e64;
     // 1/√spp predicts 4; the 1024-spp reference's own noise lowers it a little.
     eprintln!("convergence: rmse(4) = {e4}, rmse(64) = {e64}, ratio {ratio}");
-    assert!((3.0..8.0).contains(&ratio), "rmse(4) = {e4}, rmse(64) = {e64}, ratio {ratio}");
+    assert!(
+        (3.0..8.0).contains(&ratio),
+        "rmse(4) = {e4}, rmse(64) = {e64}, ratio {ratio}"
+    );
 }
 
 /// A spot light is a point light inside its cone and dark outside it.
@@ -270,7 +332,12 @@ fn spot_light_cone() {
     let x = Vec3::new(2.0 * 15f32.to_radians().tan(), 0.0, 0.0);
     let d = Vec3::new(0.0, 2.0, 0.0) - x;
     let (got, _) = trace(&s, eye, x - eye, 2);
-    assert_close(got, Rgb::splat(0.5 / PI * 4.0 * (d.y / d.length()) / d.length_squared()), 1e-4, "core");
+    assert_close(
+        got,
+        Rgb::splat(0.5 / PI * 4.0 * (d.y / d.length()) / d.length_squared()),
+        1e-4,
+        "core",
+    );
 }
 
 /// A textured diffuse plane and an OBJ mesh loaded through the scene file.
@@ -305,4 +372,28 @@ fn textured_plane_and_obj_mesh() {
     assert_close(got, Rgb::splat(0.5 * lit(-2.0)), 1e-3, "left texel");
     let (got, _) = trace(&s, eye, Vec3::new(2.0, 0.0, 0.3) - eye, 1);
     assert!(got.max_element() < 1e-6, "right texel {got}");
+}
+
+/// A sheer black sheet (coverage c) between a point light and a diffuse floor, with the
+/// camera above it too: L = (1 − c)² ρ/π · I cos θ / r² (crossed once by the camera
+/// path, stochastically, and once by the shadow ray, deterministically).
+#[test]
+fn sheer_sheet_attenuates_by_coverage() {
+    let s = scene(
+        r#"Scene(
+        camera: (from: (0, 3, 3), to: (0, 0, 0), fov: 40, fov_axis: X),
+        film: (width: 8, height: 8, spp: 1),
+        materials: { "m": Diffuse(albedo: Rgb(0.5, 0.5, 0.5)), "gauze": Diffuse(albedo: Rgb(0, 0, 0), coverage: 0.25) },
+        shapes: [
+            (shape: Rectangle(width: 20, height: 20), material: "m", transform: [RotateX(-90)]),
+            (shape: Rectangle(width: 20, height: 20), material: "gauze", transform: [RotateX(-90), Translate((0, 1, 0))]),
+        ],
+        lights: [ Point(position: (0, 2, 0), intensity: (4, 4, 4)) ],
+    )"#,
+    );
+    let eye = Vec3::new(0.0, 3.0, 3.0);
+    let (got, var) = trace(&s, eye, -eye, 1 << 14);
+    let expect = Rgb::splat(0.75 * 0.75 * 0.5 / PI * 4.0 / 4.0);
+    assert!(var.x > 0.0);
+    assert_close(got, expect, 0.01, "through gauze");
 }

@@ -24,9 +24,17 @@ fn sky_exr() -> Vec<u8> {
     for (x, y, p) in img.enumerate_pixels_mut() {
         let v = y as f32 / h as f32;
         let sky = [0.3 + 0.5 * v, 0.45 + 0.4 * v, 0.9];
-        let sun = if (x as i32 - 8).abs() <= 1 && (y as i32 - 4).abs() <= 1 { 40.0 } else { 0.0 };
+        let sun = if (x as i32 - 8).abs() <= 1 && (y as i32 - 4).abs() <= 1 {
+            40.0
+        } else {
+            0.0
+        };
         let ground = if v > 0.5 { 0.2 } else { 1.0 };
-        *p = image::Rgb([sky[0] * ground + sun, sky[1] * ground + sun * 0.9, sky[2] * ground + sun * 0.7]);
+        *p = image::Rgb([
+            sky[0] * ground + sun,
+            sky[1] * ground + sun * 0.9,
+            sky[2] * ground + sun * 0.7,
+        ]);
     }
     let mut buf = std::io::Cursor::new(Vec::new());
     img.write_to(&mut buf, image::ImageFormat::OpenExr).unwrap();
@@ -44,7 +52,14 @@ fn golden_render_z_test() {
         write_atomic(&dir.join("sky.exr"), &sky_exr()).unwrap();
     }
     let scene = Scene::load(&dir.join("golden.ron")).unwrap_or_else(|e| panic!("{e}"));
-    let out = render(&scene, &RenderOptions { threads: 2, ..Default::default() }).unwrap();
+    let out = render(
+        &scene,
+        &RenderOptions {
+            threads: 2,
+            ..Default::default()
+        },
+    )
+    .unwrap();
     assert_eq!(out.nonfinite, 0, "non-finite samples");
     let reference = dir.join("golden.exr");
     if bless() {
@@ -92,9 +107,18 @@ fn golden_render_z_test() {
 fn identical_bytes_at_1_2_4_threads() {
     let scene = Scene::load(&golden_dir().join("golden.ron")).unwrap_or_else(|e| panic!("{e}"));
     let bytes = |threads| {
-        let o = RenderOptions { threads, width: Some(40), height: Some(24), spp: Some(4), ..Default::default() };
+        let o = RenderOptions {
+            threads,
+            width: Some(40),
+            height: Some(24),
+            spp: Some(4),
+            ..Default::default()
+        };
         let out = render(&scene, &o).unwrap();
-        (out.film.exr_bytes(true).unwrap(), out.film.png_bytes(0.0).unwrap())
+        (
+            out.film.exr_bytes(true).unwrap(),
+            out.film.png_bytes(0.0).unwrap(),
+        )
     };
     let one = bytes(1);
     assert_eq!(one, bytes(2), "2 threads differ from 1");

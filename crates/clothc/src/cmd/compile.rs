@@ -27,6 +27,9 @@ pub struct Args {
     /// Rebuild even if the output is up to date.
     #[arg(long)]
     pub force: bool,
+    /// Also write the contact sheet of the maps beside the bundle (NAME.sheet.png).
+    #[arg(long)]
+    pub preview: bool,
 }
 
 pub fn run(a: Args) -> Result<(), CliError> {
@@ -58,7 +61,7 @@ pub fn run(a: Args) -> Result<(), CliError> {
                     dest.display(),
                     &hash[..12]
                 );
-                return Ok(());
+                return write_preview(a.preview, &dest);
             }
         }
     }
@@ -74,7 +77,10 @@ pub fn run(a: Args) -> Result<(), CliError> {
     let shown = AtomicBool::new(false);
     let t0 = Instant::now();
     let maps = rasterise(&fabric, settings, &|n| {
-        if !shown.load(Ordering::Relaxed) && t0.elapsed() > Duration::from_secs(1) && !shown.swap(true, Ordering::Relaxed) {
+        if !shown.load(Ordering::Relaxed)
+            && t0.elapsed() > Duration::from_secs(1)
+            && !shown.swap(true, Ordering::Relaxed)
+        {
             pb.set_draw_target(ProgressDrawTarget::stderr());
         }
         pb.inc(n as u64);
@@ -97,7 +103,8 @@ pub fn run(a: Args) -> Result<(), CliError> {
         yarns: yarn_records(&fabric),
         parts: map_parts(),
     };
-    clothc_bundle::write_map_bundle(&dest, &manifest, &maps).map_err(|e| CliError::from_error(&e))?;
+    clothc_bundle::write_map_bundle(&dest, &manifest, &maps)
+        .map_err(|e| CliError::from_error(&e))?;
     let cov = |c: &[f32]| 100.0 * c.iter().map(|&x| x as f64).sum::<f64>() / c.len() as f64;
     println!(
         "compiled {}: {n}×{n} texels, {ss} samples/texel, tile {:.3}×{:.3} mm, {} yarns, coverage {:.1}% front / {:.1}% back → {} (rasterised in {raster_s:.2} s, {:.2} s in all)",
@@ -112,5 +119,16 @@ pub fn run(a: Args) -> Result<(), CliError> {
         n = resolution,
         ss = supersampling,
     );
-    Ok(())
+    write_preview(a.preview, &dest)
+}
+
+fn write_preview(preview: bool, bundle: &std::path::Path) -> Result<(), CliError> {
+    if !preview {
+        return Ok(());
+    }
+    super::preview::run(super::preview::Args {
+        bundle: bundle.to_path_buf(),
+        output: None,
+        cell: 256,
+    })
 }

@@ -21,11 +21,20 @@ pub struct Args {
 pub fn run(a: Args) -> Result<(), CliError> {
     let (m, maps) = read_map_bundle(&a.bundle).map_err(|e| CliError::from_error(&e))?;
     let out = a.output.unwrap_or_else(|| {
-        let stem = a.bundle.file_stem().map(|s| s.to_string_lossy().to_string()).unwrap_or_else(|| "bundle".into());
+        let stem = a
+            .bundle
+            .file_stem()
+            .map(|s| s.to_string_lossy().to_string())
+            .unwrap_or_else(|| "bundle".into());
         a.bundle.with_file_name(format!("{stem}.sheet.png"))
     });
     let sheet = clothc_preview::contact_sheet(&maps, &m.name, a.cell.clamp(16, 4096));
     clothc_preview::save_png(&sheet, &out).map_err(|e| CliError::from_error(&e))?;
-    println!("wrote {} ({}×{} px)", out.display(), sheet.width(), sheet.height());
+    println!(
+        "wrote {} ({}×{} px)",
+        out.display(),
+        sheet.width(),
+        sheet.height()
+    );
     Ok(())
 }

@@ -1,8 +1,8 @@
 //! `clothc render SCENE [-o OUT] [--spp N] [--seed S] [--threads N] [--width W --height H]`
 //!
 //! Renders a scene file (RON, see `clothc_render::scene`) to a linear HDR EXR
-//! (with variance and sample-count channels) and an sRGB PNG preview next to
-//! it. Command-line values override the scene's film and integrator settings.
+//! (with variance and sample-count channels when the scene's `film.variance`
+//! is set) and an sRGB PNG preview next to it. Command-line values override the scene's film and integrator settings.
 //! Ctrl-C stops early and still writes what is done (every pixel averaged over
 //! the samples it got). Prints render time, samples/s and rays/s.
 
@@ -43,10 +43,16 @@ pub struct Args {
 fn output_paths(a: &Args) -> (PathBuf, PathBuf) {
     let exr = match &a.out {
         Some(p) if p.extension().is_some_and(|e| e.eq_ignore_ascii_case("exr")) => p.clone(),
-        Some(p) if p.extension().is_some_and(|e| e.eq_ignore_ascii_case("png")) => p.with_extension("exr"),
+        Some(p) if p.extension().is_some_and(|e| e.eq_ignore_ascii_case("png")) => {
+            p.with_extension("exr")
+        }
         Some(p) => p.with_extension("exr"),
         None => {
-            let stem = a.scene.file_stem().map(|s| s.to_owned()).unwrap_or_else(|| "render".into());
+            let stem = a
+                .scene
+                .file_stem()
+                .map(|s| s.to_owned())
+                .unwrap_or_else(|| "render".into());
             Path::new("out").join(stem).with_extension("exr")
         }
     };
@@ -77,8 +83,12 @@ pub fn run(a: Args) -> Result<(), CliError> {
     };
     let out = render(&scene, &opts).map_err(|e| CliError::from_error(&e))?;
     let (exr, png) = output_paths(&a);
-    out.film.write_exr(&exr, true).map_err(|e| CliError::from_error(&e))?;
-    out.film.write_png(&png, out.settings.exposure).map_err(|e| CliError::from_error(&e))?;
+    out.film
+        .write_exr(&exr, out.settings.variance)
+        .map_err(|e| CliError::from_error(&e))?;
+    out.film
+        .write_png(&png, out.settings.exposure)
+        .map_err(|e| CliError::from_error(&e))?;
     let s = &out.settings;
     if out.cancelled {
         eprintln!(
@@ -103,4 +113,45 @@ pub fn run(a: Args) -> Result<(), CliError> {
     }
     println!("wrote {} and {}", exr.display(), png.display());
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn args(out: Option<&str>) -> Args {
+        Args {
+            scene: "pipelines/scenes/sphere-on-plane.ron".into(),
+            out: out.map(PathBuf::from),
+            spp: None,
+            seed: None,
+            threads: 0,
+            width: None,
+            height: None,
+            no_progress: true,
+        }
+    }
+
+    #[test]
+    fn output_paths_follow_the_scene_name_or_out() {
+        assert_eq!(
+            output_paths(&args(None)),
+            (
+                PathBuf::from("out/sphere-on-plane.exr"),
+                PathBuf::from("out/sphere-on-plane.png")
+            )
+        );
+        assert_eq!(
+            output_paths(&args(Some("a/b.png"))),
+            ("a/b.exr".into(), "a/b.png".into())
+        );
+        assert_eq!(
+            output_paths(&args(Some("a/b.exr"))),
+            ("a/b.exr".into(), "a/b.png".into())
+        );
+        assert_eq!(
+            output_paths(&args(Some("a/b"))),
+            ("a/b.exr".into(), "a/b.png".into())
+        );
+    }
 }

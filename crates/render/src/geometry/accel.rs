@@ -1,19 +1,30 @@
-//! The ray-tracing acceleration structure: one obvhs CWBVH (8-wide compressed
-//! BVH, SIMD traversal) over every world-space triangle of the scene.
+//! The ray-tracing acceleration structure: one obvhs BVH2 (PLOC build,
+//! reinsertion-optimised, leaves collapsed by SAH) over every world-space
+//! primitive of the scene: triangles and analytic spheres.
 //!
-//! CWBVH was chosen over obvhs' BVH2 because it traverses faster on CPUs in
-//! obvhs' own benchmarks and in `benches/render.rs` here. Instancing is done by
+//! BVH2 rather than obvhs' 8-wide CWBVH because it measured faster here:
+//! `benches/render.rs` on a 65k-triangle sphere-on-plane, one thread, gave
+//! BVH2 9.3–11.6 vs CWBVH 7.5–8.5 M primary rays/s and 5.9–6.4 vs 4.7–5.7 M
+//! diffuse-bounce rays/s (see `docs/benchmarks.md`). Instancing is done by
 //! flattening: each shape is transformed into world space before the build.
 
 use super::mesh::Mesh;
+use super::sphere::Sphere;
 use glam::{Vec2, Vec3, Vec3A};
 use obvhs::{
-    cwbvh::{builder::build_cwbvh_from_tris, CwBvh},
+    aabb::Aabb,
+    bvh2::{builder::build_bvh2, Bvh2},
     ray::{Ray, RayHit},
-    triangle::Triangle,
     BvhBuildParams,
 };
 use std::time::Duration;
+
+#[derive(Clone, Copy)]
+enum Prim {
+    Tri(Tri),
+    /// Index into `Accel::spheres`.
+    Sphere(u32),
+}
 
 #[derive(Clone, Copy)]
 struct Tri {
@@ -68,14 +79,16 @@ pub struct SurfaceHit {
     pub dpdu: Vec3,
     /// Index of the scene object (shape or emitter) the triangle belongs to.
     pub object: u32,
-    /// Triangle index (BVH order).
+    /// Primitive index (BVH order).
     pub prim: u32,
 }
 
 /// A static BVH over triangles with per-vertex attributes.
 pub struct Accel {
-    bvh: Option<CwBvh>,
-    tris: Vec<Tri>,
+    bvh: Option<Bvh2>,
+    prims: Vec<Prim>,
+    spheres: Vec<Sphere>,
+    /// Vertex indices of triangle primitives (unused for spheres).
     verts: Vec<[u32; 3]>,
     objects: Vec<u32>,
     normals: Vec<Vec3>,
@@ -84,40 +97,57 @@ pub struct Accel {
 }
 
 impl Accel {
-    /// Builds the BVH over the meshes; `objects[i]` tags every triangle of `meshes[i]`.
-    pub fn build(meshes: &[(&Mesh, u32)]) -> Accel {
+    /// Builds the BVH over the meshes and spheres; the `u32` tags every primitive
+    /// with its scene object.
+    pub fn build(meshes: &[(&Mesh, u32)], spheres: &[(Sphere, u32)]) -> Accel {
         let mut all = Mesh::default();
         let mut objects_in = Vec::new();
         for (m, obj) in meshes {
             all.append(m);
             objects_in.extend(std::iter::repeat_n(*obj, m.indices.len()));
         }
-        let tris_in: Vec<Triangle> = all
+        let n_tris = all.indices.len();
+        let mut prims_in: Vec<Prim> = all
             .indices
             .iter()
             .map(|t| {
                 let [a, b, c] = t.map(|i| Vec3A::from(all.positions[i as usize]));
-                Triangle { v0: a, v1: b, v2: c }
+                Prim::Tri(Tri {
+                    v0: a,
+                    e1: b - a,
+                    e2: c - a,
+                })
             })
             .collect();
-        let bvh = (!tris_in.is_empty()).then(|| {
-            build_cwbvh_from_tris(&tris_in, BvhBuildParams::medium_build(), &mut Duration::default())
+        let mut aabbs: Vec<Aabb> = all
+            .indices
+            .iter()
+            .map(|t| Aabb::from_points(&t.map(|i| Vec3A::from(all.positions[i as usize]))))
+            .collect();
+        for (k, (s, obj)) in spheres.iter().enumerate() {
+            prims_in.push(Prim::Sphere(k as u32));
+            aabbs.push(s.aabb());
+            objects_in.push(*obj);
+        }
+        let bvh = (!aabbs.is_empty()).then(|| {
+            build_bvh2(
+                &aabbs,
+                BvhBuildParams::medium_build(),
+                &mut Duration::default(),
+            )
         });
         let order: Vec<usize> = match &bvh {
             Some(b) => b.primitive_indices.iter().map(|&i| i as usize).collect(),
             None => Vec::new(),
         };
-        let tris = order
-            .iter()
-            .map(|&i| {
-                let t = &tris_in[i];
-                Tri { v0: t.v0, e1: t.v1 - t.v0, e2: t.v2 - t.v0 }
-            })
-            .collect();
         Accel {
             bvh,
-            tris,
-            verts: order.iter().map(|&i| all.indices[i]).collect(),
+            prims: order.iter().map(|&i| prims_in[i]).collect(),
+            spheres: spheres.iter().map(|(s, _)| *s).collect(),
+            verts: order
+                .iter()
+                .map(|&i| if i < n_tris { all.indices[i] } else { [0; 3] })
+                .collect(),
             objects: order.iter().map(|&i| objects_in[i]).collect(),
             normals: all.normals,
             uvs: all.uvs,
@@ -125,8 +155,19 @@ impl Accel {
         }
     }
 
-    pub fn triangle_count(&self) -> usize {
-        self.tris.len()
+    /// Number of primitives (triangles and spheres).
+    pub fn primitive_count(&self) -> usize {
+        self.prims.len()
+    }
+
+    #[inline(always)]
+    fn hit_prim(&self, id: usize, r: &Ray) -> Option<(f32, f32, f32)> {
+        match &self.prims[id] {
+            Prim::Tri(t) => t.intersect(r),
+            Prim::Sphere(k) => self.spheres[*k as usize]
+                .intersect(r.origin, r.direction, r.tmin, r.tmax)
+                .map(|t| (t, 0.0, 0.0)),
+        }
     }
 
     /// Closest hit along `o + t d` for `0 < t < tmax`; returns `(prim, t, b1, b2)`.
@@ -136,8 +177,7 @@ impl Accel {
         let ray = make_ray(o, d, tmax);
         let mut hit = RayHit::none();
         let mut bary = (0.0, 0.0);
-        let tris = &self.tris;
-        if bvh.ray_traverse(ray, &mut hit, |r, id| match tris[id].intersect(r) {
+        if bvh.ray_traverse(ray, &mut hit, |r, id| match self.hit_prim(id, r) {
             Some((t, b1, b2)) => {
                 bary = (b1, b2);
                 t
@@ -153,7 +193,23 @@ impl Accel {
     /// Closest hit with interpolated attributes.
     pub fn intersect(&self, o: Vec3, d: Vec3, tmax: f32) -> Option<SurfaceHit> {
         let (prim, t, b1, b2) = self.intersect_raw(o, d, tmax)?;
-        let tri = &self.tris[prim as usize];
+        let object = self.objects[prim as usize];
+        let tri = match &self.prims[prim as usize] {
+            Prim::Tri(tri) => tri,
+            Prim::Sphere(k) => {
+                let (p, ng, uv, dpdu) = self.spheres[*k as usize].attributes(o, d, t);
+                return Some(SurfaceHit {
+                    t,
+                    p,
+                    ng,
+                    ns: ng,
+                    uv,
+                    dpdu,
+                    object,
+                    prim,
+                });
+            }
+        };
         let [i0, i1, i2] = self.verts[prim as usize].map(|i| i as usize);
         let b0 = 1.0 - b1 - b2;
         let p = Vec3::from(tri.v0 + tri.e1 * b1 + tri.e2 * b2);
@@ -165,16 +221,28 @@ impl Accel {
         }
         let uv = self.uvs[i0] * b0 + self.uvs[i1] * b1 + self.uvs[i2] * b2;
         let dpdu = self.tangents[i0] * b0 + self.tangents[i1] * b1 + self.tangents[i2] * b2;
-        Some(SurfaceHit { t, p, ng, ns, uv, dpdu, object: self.objects[prim as usize], prim })
+        Some(SurfaceHit {
+            t,
+            p,
+            ng,
+            ns,
+            uv,
+            dpdu,
+            object,
+            prim,
+        })
     }
 
     /// True when anything lies on the segment `o + t d`, `0 < t < tmax`.
     #[inline]
     pub fn occluded(&self, o: Vec3, d: Vec3, tmax: f32) -> bool {
-        let Some(bvh) = self.bvh.as_ref() else { return false };
+        let Some(bvh) = self.bvh.as_ref() else {
+            return false;
+        };
         let ray = make_ray(o, d, tmax);
-        let tris = &self.tris;
-        !bvh.ray_traverse_miss(ray, |r, id| tris[id].intersect(r).map_or(f32::INFINITY, |h| h.0))
+        !bvh.ray_traverse_miss(ray, |r, id| {
+            self.hit_prim(id, r).map_or(f32::INFINITY, |h| h.0)
+        })
     }
 }
 
@@ -189,23 +257,53 @@ mod tests {
         let s = shapes::sphere(1.0, 64);
         let mut r = shapes::rectangle(10.0, 10.0);
         r.transform(&Mat4::from_translation(Vec3::new(0.0, 0.0, -2.0)));
-        let acc = Accel::build(&[(&s, 0), (&r, 1)]);
-        let h = acc.intersect(Vec3::new(0.0, 0.0, 5.0), -Vec3::Z, f32::INFINITY).unwrap();
+        let acc = Accel::build(&[(&s, 0), (&r, 1)], &[]);
+        let h = acc
+            .intersect(Vec3::new(0.0, 0.0, 5.0), -Vec3::Z, f32::INFINITY)
+            .unwrap();
         assert_eq!(h.object, 0);
         assert!((h.t - 4.0).abs() < 1e-2, "{}", h.t);
         assert!(h.ng.z > 0.99 && h.ns.z > 0.99);
-        let h = acc.intersect(Vec3::new(3.0, 0.0, 5.0), -Vec3::Z, f32::INFINITY).unwrap();
+        let h = acc
+            .intersect(Vec3::new(3.0, 0.0, 5.0), -Vec3::Z, f32::INFINITY)
+            .unwrap();
         assert_eq!(h.object, 1);
         assert!((h.t - 7.0).abs() < 1e-4);
         assert!((h.uv - Vec2::new(0.8, 0.5)).length() < 1e-4, "{}", h.uv);
         assert!(acc.occluded(Vec3::new(0.0, 0.0, 5.0), -Vec3::Z, 10.0));
         assert!(!acc.occluded(Vec3::new(0.0, 0.0, 5.0), -Vec3::Z, 3.9));
-        assert!(acc.intersect(Vec3::new(0.0, 0.0, 5.0), Vec3::Z, f32::INFINITY).is_none());
+        assert!(acc
+            .intersect(Vec3::new(0.0, 0.0, 5.0), Vec3::Z, f32::INFINITY)
+            .is_none());
+    }
+
+    #[test]
+    fn analytic_sphere_and_mesh_together() {
+        let mut r = shapes::rectangle(10.0, 10.0);
+        r.transform(&Mat4::from_translation(Vec3::new(0.0, 0.0, -2.0)));
+        let sph = Sphere {
+            center: Vec3::ZERO,
+            radius: 1.0,
+            rot: glam::Mat3::IDENTITY,
+            flip: false,
+        };
+        let acc = Accel::build(&[(&r, 1)], &[(sph, 7)]);
+        let h = acc
+            .intersect(Vec3::new(0.0, 0.0, 5.0), -Vec3::Z, f32::INFINITY)
+            .unwrap();
+        assert_eq!(h.object, 7);
+        assert!((h.t - 4.0).abs() < 1e-5 && h.ng.z > 0.9999);
+        let h = acc
+            .intersect(Vec3::new(3.0, 0.0, 5.0), -Vec3::Z, f32::INFINITY)
+            .unwrap();
+        assert_eq!(h.object, 1);
+        assert!(acc.occluded(Vec3::new(0.0, 0.0, 5.0), -Vec3::Z, 4.5));
+        assert!(!acc.occluded(Vec3::new(0.0, 0.0, 5.0), -Vec3::Z, 3.9));
     }
 
     #[test]
     fn empty_scene_misses() {
-        let acc = Accel::build(&[]);
+        let acc = Accel::build(&[], &[]);
         assert!(acc.intersect(Vec3::ZERO, Vec3::Z, f32::INFINITY).is_none());
         assert!(!acc.occluded(Vec3::ZERO, Vec3::Z, 1.0));
     }

@@ -1,9 +1,11 @@
-//! Geometry: triangle meshes, procedural shapes, OBJ files, and the BVH.
+//! Geometry: triangle meshes, procedural shapes, analytic spheres, OBJ files, and the BVH.
 
 pub mod accel;
 pub mod mesh;
 pub mod obj;
 pub mod shapes;
+pub mod sphere;
 
 pub use accel::{Accel, SurfaceHit};
 pub use mesh::Mesh;
+pub use sphere::Sphere;

@@ -8,22 +8,42 @@ use std::path::Path;
 /// Loads every model of an OBJ file. Errors are plain text for the caller to
 /// wrap with the scene location.
 pub fn load_obj(path: &Path) -> Result<Mesh, String> {
-    let opts = tobj::LoadOptions { triangulate: true, single_index: true, ..Default::default() };
+    let opts = tobj::LoadOptions {
+        triangulate: true,
+        single_index: true,
+        ..Default::default()
+    };
     let (models, _) = tobj::load_obj(path, &opts).map_err(|e| e.to_string())?;
     let mut out = Mesh::default();
     for m in models {
         let mm = &m.mesh;
         let n = mm.positions.len() / 3;
         let mut part = Mesh {
-            positions: mm.positions.chunks_exact(3).map(|p| Vec3::new(p[0], p[1], p[2])).collect(),
-            indices: mm.indices.chunks_exact(3).map(|t| [t[0], t[1], t[2]]).collect(),
+            positions: mm
+                .positions
+                .chunks_exact(3)
+                .map(|p| Vec3::new(p[0], p[1], p[2]))
+                .collect(),
+            indices: mm
+                .indices
+                .chunks_exact(3)
+                .map(|t| [t[0], t[1], t[2]])
+                .collect(),
             ..Default::default()
         };
         if mm.normals.len() == 3 * n {
-            part.normals = mm.normals.chunks_exact(3).map(|p| Vec3::new(p[0], p[1], p[2])).collect();
+            part.normals = mm
+                .normals
+                .chunks_exact(3)
+                .map(|p| Vec3::new(p[0], p[1], p[2]))
+                .collect();
         }
         if mm.texcoords.len() == 2 * n {
-            part.uvs = mm.texcoords.chunks_exact(2).map(|p| Vec2::new(p[0], p[1])).collect();
+            part.uvs = mm
+                .texcoords
+                .chunks_exact(2)
+                .map(|p| Vec2::new(p[0], p[1]))
+                .collect();
         }
         if part.indices.iter().flatten().any(|&i| i as usize >= n) {
             return Err(format!("object {:?} has a face index out of range", m.name));

@@ -23,7 +23,12 @@ fn grid(nu: u32, nv: u32, f: impl Fn(f32, f32) -> (Vec3, Vec3, Vec3)) -> Mesh {
     let w = nu + 1;
     for j in 0..nv {
         for i in 0..nu {
-            let (a, b, c, d) = (j * w + i, j * w + i + 1, (j + 1) * w + i + 1, (j + 1) * w + i);
+            let (a, b, c, d) = (
+                j * w + i,
+                j * w + i + 1,
+                (j + 1) * w + i + 1,
+                (j + 1) * w + i,
+            );
             m.indices.push([a, b, c]);
             m.indices.push([a, c, d]);
         }
@@ -42,7 +47,11 @@ fn drop_degenerate(m: &mut Mesh) {
 
 pub fn rectangle(width: f32, height: f32) -> Mesh {
     grid(1, 1, |u, v| {
-        (Vec3::new((u - 0.5) * width, (v - 0.5) * height, 0.0), Vec3::Z, Vec3::X)
+        (
+            Vec3::new((u - 0.5) * width, (v - 0.5) * height, 0.0),
+            Vec3::Z,
+            Vec3::X,
+        )
     })
 }
 
@@ -52,7 +61,11 @@ pub fn disc(radius: f32, segments: u32) -> Mesh {
     grid(1, seg, |u, v| {
         let phi = v * TAU;
         let (s, c) = phi.sin_cos();
-        (Vec3::new(u * radius * c, u * radius * s, 0.0), Vec3::Z, Vec3::new(c, s, 0.0))
+        (
+            Vec3::new(u * radius * c, u * radius * s, 0.0),
+            Vec3::Z,
+            Vec3::new(c, s, 0.0),
+        )
     })
 }
 
@@ -76,7 +89,11 @@ pub fn cone(radius0: f32, radius1: f32, height: f32, segments: u32) -> Mesh {
         let r = radius0 + (radius1 - radius0) * v;
         // Outward normal of the frustum's side: radial component `height`, axial `r0 - r1`.
         let n = Vec3::new(height * cp, height * sp, radius0 - radius1).normalize_or(Vec3::X);
-        (Vec3::new(r * cp, r * sp, v * height), n, Vec3::new(-sp, cp, 0.0))
+        (
+            Vec3::new(r * cp, r * sp, v * height),
+            n,
+            Vec3::new(-sp, cp, 0.0),
+        )
     })
 }
 
@@ -94,9 +111,16 @@ pub fn cuboid(size: Vec3) -> Mesh {
             let mut ua = Vec3::ZERO;
             ua[(axis + 1) % 3] = 1.0;
             let va = n.cross(ua);
-            let (su, sv) = ((ua * size).abs().max_element(), (va * size).abs().max_element());
+            let (su, sv) = (
+                (ua * size).abs().max_element(),
+                (va * size).abs().max_element(),
+            );
             let face = grid(1, 1, |u, v| {
-                (n * h[axis] + ua * (u - 0.5) * su + va * (v - 0.5) * sv, n, ua)
+                (
+                    n * h[axis] + ua * (u - 0.5) * su + va * (v - 0.5) * sv,
+                    n,
+                    ua,
+                )
             });
             out.append(&face);
         }
@@ -112,8 +136,9 @@ mod tests {
         for t in &m.indices {
             let [a, b, c] = t.map(|i| m.positions[i as usize]);
             let face = (b - a).cross(c - a).normalize();
-            let n = (m.normals[t[0] as usize] + m.normals[t[1] as usize] + m.normals[t[2] as usize])
-                .normalize();
+            let n =
+                (m.normals[t[0] as usize] + m.normals[t[1] as usize] + m.normals[t[2] as usize])
+                    .normalize();
             assert!(face.dot(n) > 0.5, "face {face} normal {n}");
         }
     }

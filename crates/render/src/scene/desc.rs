@@ -93,7 +93,11 @@ fn default_rr_depth() -> u32 {
 
 impl Default for IntegratorDesc {
     fn default() -> Self {
-        IntegratorDesc { max_depth: default_max_depth(), rr_depth: default_rr_depth(), seed: 0 }
+        IntegratorDesc {
+            max_depth: default_max_depth(),
+            rr_depth: default_rr_depth(),
+            seed: 0,
+        }
     }
 }
 
@@ -113,6 +117,9 @@ pub enum TextureDesc {
     },
 }
 
+fn one_f32() -> f32 {
+    1.0
+}
 fn one3() -> V3 {
     (1.0, 1.0, 1.0)
 }
@@ -123,11 +130,21 @@ fn one2() -> (f32, f32) {
 #[derive(Debug, Clone, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub enum MaterialDesc {
-    /// Lambertian reflector, on both sides of the surface.
-    Diffuse { albedo: TextureDesc },
+    /// Lambertian reflector, on both sides of the surface. `coverage` < 1 makes it
+    /// sheer: that fraction scatters, the rest passes straight through (a delta lobe).
+    Diffuse {
+        albedo: TextureDesc,
+        #[serde(default = "one_f32")]
+        coverage: f32,
+    },
     /// Thin two-sided sheet: Lambertian reflection on the side it is lit from
-    /// and Lambertian transmission to the other side.
-    DiffuseTransmitter { reflectance: TextureDesc, transmittance: TextureDesc },
+    /// and Lambertian transmission to the other side; `coverage` as for `Diffuse`.
+    DiffuseTransmitter {
+        reflectance: TextureDesc,
+        transmittance: TextureDesc,
+        #[serde(default = "one_f32")]
+        coverage: f32,
+    },
     /// Invisible pass-through (delta transmission of 1); useful for emitter-only shapes.
     Null,
 }
@@ -160,7 +177,8 @@ pub enum ShapeKind {
         #[serde(default = "default_segments")]
         segments: u32,
     },
-    /// Sphere centred on the origin, front side outwards; poles on `±z`.
+    /// Sphere centred on the origin, front side outwards; poles on `±z`. Intersected
+    /// analytically unless the transform scales it non-uniformly (then `segments` tessellates it).
     Sphere {
         radius: f32,
         #[serde(default = "default_segments")]
@@ -236,13 +254,11 @@ pub enum LightDesc {
         #[serde(default)]
         two_sided: bool,
     },
-    /// Emitting sphere (emits outwards), radiance in W/(m²·sr).
+    /// Emitting analytic sphere (emits outwards), radiance in W/(m²·sr).
     Sphere {
         center: V3,
         radius: f32,
         radiance: V3,
-        #[serde(default = "default_segments")]
-        segments: u32,
     },
     /// Constant environment radiance from every direction.
     Constant { radiance: V3 },

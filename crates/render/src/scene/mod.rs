@@ -48,6 +48,8 @@
 //!         "checker": Diffuse(albedo: Image(path: "checker.png", uv_scale: (8, 8))),
 //!         "curtain": DiffuseTransmitter(reflectance: Rgb(0.3, 0.3, 0.3),
 //!                                       transmittance: Rgb(0.5, 0.5, 0.5)),
+//!         // coverage < 1: sheer, the rest passes straight through (default 1).
+//!         "gauze": Diffuse(albedo: Rgb(0.9, 0.9, 0.9), coverage: 0.4),
 //!         "invisible": Null,
 //!     },
 //!     shapes: [
@@ -76,6 +78,7 @@
 pub mod desc;
 
 mod build;
+mod parts;
 
 use crate::camera::Camera;
 use crate::error::{Error, Result};
@@ -126,8 +129,10 @@ pub struct Scene {
 impl Scene {
     /// Reads, parses, checks and builds a scene file.
     pub fn load(path: &Path) -> Result<Scene> {
-        let text = std::fs::read_to_string(path)
-            .map_err(|io| Error::ReadScene { path: path.to_owned(), io })?;
+        let text = std::fs::read_to_string(path).map_err(|io| Error::ReadScene {
+            path: path.to_owned(),
+            io,
+        })?;
         Self::from_str(&text, path)
     }
 
@@ -141,19 +146,31 @@ impl Scene {
     pub fn camera_for(&self, width: u32, height: u32) -> std::result::Result<Camera, String> {
         let c = &self.camera;
         let v = |t: (f32, f32, f32)| Vec3::new(t.0, t.1, t.2);
-        Camera::new(v(c.from), v(c.to), v(c.up), c.fov, c.fov_axis, width, height, c.lens_radius, c.focus_distance)
-            .map_err(|e| e.to_string())
+        Camera::new(
+            v(c.from),
+            v(c.to),
+            v(c.up),
+            c.fov,
+            c.fov_axis,
+            width,
+            height,
+            c.lens_radius,
+            c.focus_distance,
+        )
+        .map_err(|e| e.to_string())
     }
 }
 
 /// Parses RON scene text into the schema, mapping errors to `file:line:col`.
 pub fn parse(text: &str, path: &Path) -> Result<SceneDesc> {
-    ron::Options::default().from_str::<SceneDesc>(text).map_err(|e| Error::Syntax {
-        file: path.to_owned(),
-        line: e.span.start.line,
-        col: e.span.start.col,
-        msg: e.code.to_string(),
-    })
+    ron::Options::default()
+        .from_str::<SceneDesc>(text)
+        .map_err(|e| Error::Syntax {
+            file: path.to_owned(),
+            line: e.span.start.line,
+            col: e.span.start.col,
+            msg: e.code.to_string(),
+        })
 }
 
 #[cfg(test)]

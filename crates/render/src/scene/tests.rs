@@ -20,7 +20,7 @@ fn minimal_scene_loads() {
     let s = Scene::from_str(MINIMAL, Path::new("t.ron")).unwrap();
     assert_eq!(s.settings.max_depth, 8);
     assert_eq!(s.lights.len(), 1);
-    assert!(s.accel.triangle_count() > 100);
+    assert_eq!(s.accel.primitive_count(), 1, "the sphere is analytic");
 }
 
 #[test]
@@ -67,24 +67,39 @@ fn unknown_material_lists_known_ones() {
 fn unknown_material_kind_is_an_error() {
     let bad = MINIMAL.replace("Diffuse(albedo", "Glossy(albedo");
     let e = err(&bad);
-    assert!(e.starts_with("scenes/t.ron:4:") && e.contains("Glossy"), "{e}");
+    assert!(
+        e.starts_with("scenes/t.ron:4:") && e.contains("Glossy"),
+        "{e}"
+    );
 }
 
 #[test]
 fn missing_files_are_reported() {
     let bad = MINIMAL.replace("Sphere(radius: 1)", "Obj(path: \"nope.obj\")");
     let e = err(&bad);
-    assert!(e.starts_with("scenes/t.ron: shapes[0].shape.path: cannot load scenes/nope.obj"), "{e}");
-    let bad = MINIMAL.replace("Point(position: (0, 3, 0), intensity: (1, 1, 1))", "EnvMap(path: \"sky.exr\")");
+    assert!(
+        e.starts_with("scenes/t.ron: shapes[0].shape.path: cannot load scenes/nope.obj"),
+        "{e}"
+    );
+    let bad = MINIMAL.replace(
+        "Point(position: (0, 3, 0), intensity: (1, 1, 1))",
+        "EnvMap(path: \"sky.exr\")",
+    );
     let e = err(&bad);
-    assert!(e.starts_with("scenes/t.ron: lights[0].path: cannot load scenes/sky.exr"), "{e}");
+    assert!(
+        e.starts_with("scenes/t.ron: lights[0].path: cannot load scenes/sky.exr"),
+        "{e}"
+    );
 }
 
 #[test]
 fn degenerate_camera_is_rejected() {
     let e = err(&MINIMAL.replace("to: (0, 0, 0)", "to: (0, 1, 4)"));
     assert!(e.contains("camera: `from` and `to` coincide"), "{e}");
-    let e = err(&MINIMAL.replace("from: (0, 1, 4), to: (0, 0, 0)", "from: (0, 4, 0), to: (0, 0, 0)"));
+    let e = err(&MINIMAL.replace(
+        "from: (0, 1, 4), to: (0, 0, 0)",
+        "from: (0, 4, 0), to: (0, 0, 0)",
+    ));
     assert!(e.contains("camera: `up` is parallel"), "{e}");
     let e = err(&MINIMAL.replace("fov: 40", "fov: 0"));
     assert!(e.contains("fov must be in (0, 180)"), "{e}");
@@ -96,16 +111,23 @@ fn degenerate_camera_is_rejected() {
 fn zero_area_lights_and_negative_radiance_are_rejected() {
     let rect = "Rectangle(width: 0, height: 1, radiance: (1, 1, 1))";
     let e = err(&MINIMAL.replace("Point(position: (0, 3, 0), intensity: (1, 1, 1))", rect));
-    assert_eq!(e, "scenes/t.ron: lights[0].width: expected a finite number > 0, got 0");
+    assert_eq!(
+        e,
+        "scenes/t.ron: lights[0].width: expected a finite number > 0, got 0"
+    );
     let sph = "Sphere(center: (0, 2, 0), radius: 0, radiance: (1, 1, 1))";
     let e = err(&MINIMAL.replace("Point(position: (0, 3, 0), intensity: (1, 1, 1))", sph));
     assert!(e.contains("lights[0].radius"), "{e}");
     let neg = "Sphere(center: (0, 2, 0), radius: 1, radiance: (1, -1, 1))";
     let e = err(&MINIMAL.replace("Point(position: (0, 3, 0), intensity: (1, 1, 1))", neg));
-    assert!(e.contains("lights[0].radiance: expected finite values >= 0"), "{e}");
+    assert!(
+        e.contains("lights[0].radiance: expected finite values >= 0"),
+        "{e}"
+    );
     let e = err(&MINIMAL.replace("intensity: (1, 1, 1)", "intensity: (-1, 1, 1)"));
     assert!(e.contains("lights[0].intensity"), "{e}");
-    let squashed = "Rectangle(width: 1, height: 1, radiance: (1, 1, 1), transform: [Scale((1, 0, 1))])";
+    let squashed =
+        "Rectangle(width: 1, height: 1, radiance: (1, 1, 1), transform: [Scale((1, 0, 1))])";
     let e = err(&MINIMAL.replace("Point(position: (0, 3, 0), intensity: (1, 1, 1))", squashed));
     assert!(e.contains("lights[0].transform[0]"), "{e}");
 }
@@ -117,6 +139,12 @@ fn energy_gaining_albedo_is_rejected() {
 }
 
 #[test]
+fn coverage_out_of_range_is_rejected() {
+    let e = err(&MINIMAL.replace("Rgb(0.5, 0.5, 0.5))", "Rgb(0.5, 0.5, 0.5), coverage: 1.5)"));
+    assert_eq!(e, "scenes/t.ron: materials[\"white\"].coverage: expected 0..=1, got 1.5");
+}
+
+#[test]
 fn two_environments_are_rejected() {
     let two = "Constant(radiance: (1, 1, 1)), Constant(radiance: (1, 1, 1))";
     let e = err(&MINIMAL.replace("Point(position: (0, 3, 0), intensity: (1, 1, 1))", two));
@@ -125,8 +153,14 @@ fn two_environments_are_rejected() {
 
 #[test]
 fn missing_scene_file() {
-    let e = Scene::load(Path::new("/nonexistent/scene.ron")).err().unwrap().to_string();
-    assert!(e.starts_with("cannot read scene /nonexistent/scene.ron"), "{e}");
+    let e = Scene::load(Path::new("/nonexistent/scene.ron"))
+        .err()
+        .unwrap()
+        .to_string();
+    assert!(
+        e.starts_with("cannot read scene /nonexistent/scene.ron"),
+        "{e}"
+    );
 }
 
 #[test]
@@ -136,6 +170,9 @@ fn transforms_compose_first_to_last() {
         "(shape: Rectangle(width: 2, height: 2), material: \"white\", transform: [RotateX(-90), Translate((0, 1, 0))])",
     );
     let s = Scene::from_str(&text, Path::new("t.ron")).unwrap();
-    let h = s.accel.intersect(Vec3::new(0.3, 5.0, 0.2), -Vec3::Y, f32::INFINITY).unwrap();
+    let h = s
+        .accel
+        .intersect(Vec3::new(0.3, 5.0, 0.2), -Vec3::Y, f32::INFINITY)
+        .unwrap();
     assert!((h.t - 4.0).abs() < 1e-5 && h.ng.y > 0.999);
 }

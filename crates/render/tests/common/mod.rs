@@ -12,7 +12,14 @@ pub fn scene(text: &str) -> Scene {
 }
 
 pub fn run(s: &Scene, threads: usize) -> RenderOutput {
-    render(s, &RenderOptions { threads, ..Default::default() }).unwrap()
+    render(
+        s,
+        &RenderOptions {
+            threads,
+            ..Default::default()
+        },
+    )
+    .unwrap()
 }
 
 /// Mean radiance of `n` samples along one ray (sample indices 0..n, pixel (0,0)).
@@ -21,7 +28,16 @@ pub fn trace(s: &Scene, o: Vec3, d: Vec3, n: u32) -> (Rgb, Rgb) {
     let (mut sum, mut sq) = (Rgb::ZERO, Rgb::ZERO);
     for i in 0..n {
         let mut smp = Sampler::new(7, 3, i, 11);
-        let c = radiance(s, CameraRay { o, d: d.normalize() }, 0.0, &mut smp, &mut st);
+        let c = radiance(
+            s,
+            CameraRay {
+                o,
+                d: d.normalize(),
+            },
+            0.0,
+            &mut smp,
+            &mut st,
+        );
         sum += c;
         sq += c * c;
     }
@@ -32,5 +48,8 @@ pub fn trace(s: &Scene, o: Vec3, d: Vec3, n: u32) -> (Rgb, Rgb) {
 
 pub fn assert_close(got: Rgb, want: Rgb, rel: f32, what: &str) {
     let err = (got - want).abs().max_element();
-    assert!(err <= rel * want.abs().max_element().max(1e-6), "{what}: got {got}, want {want} (rel tol {rel})");
+    assert!(
+        err <= rel * want.abs().max_element().max(1e-6),
+        "{what}: got {got}, want {want} (rel tol {rel})"
+    );
 }
