@@ -264,3 +264,45 @@ fn compile_caches_by_content_hash_and_inspect_and_preview_work() {
     // The default output goes to out/NAME.bundle.
     assert!(run(&["compile", p]).contains("out/p.bundle"));
 }
+
+#[test]
+fn bad_knit_charts_and_gauges_are_explained() {
+    let t = tempfile::tempdir().unwrap();
+    let cases = [
+        (
+            "Knit(\n  chart: Rows([\"KKPP\", \"KKP\"]),\n)",
+            "p.ron:2:",
+            "row 2 has 3 stitches, but row 1 has 4",
+        ),
+        (
+            "Knit(\n  chart: Rows([\"KKPP\", \"KPXP\"]),\n)",
+            "p.ron:2:",
+            "row 2, column 3: unknown symbol 'X'",
+        ),
+        (
+            "Knit(\n  chart: Rows([\"KKPPKK\", \"KKC6F\"]),\n)",
+            "p.ron:2:",
+            "C6F needs 6 stitches but only 4 remain in the 6-stitch chart",
+        ),
+        (
+            "Knit(\n  gauge: PerTenCm(stitches: 40.0, rows: 30.0),\n  yarn: (diameter: 1.1),\n)",
+            "p.ron:2:",
+            "cannot hold a 1.1 mm yarn",
+        ),
+        (
+            "Knit(yarn: (plies: 0))",
+            "p.ron:1:",
+            "yarn.plies: 0 is out of range",
+        ),
+        (
+            "Knit(chart: Ribbing(2))",
+            "p.ron:1:",
+            "unknown variant `Ribbing`",
+        ),
+    ];
+    for (src, at, msg) in cases {
+        let p = pattern(t.path(), src);
+        let e = fails(t.path(), &["compile", p]);
+        assert!(e.contains(at) && e.contains(msg), "{src}: {e}");
+    }
+}

@@ -23,6 +23,11 @@ const CASES: &[(&str, u32)] = &[
     ("satin-5-2", 40),
     ("sheer-plain", 48),
     ("denim", 48),
+    ("jersey-1ply", 48),
+    ("jersey-3ply", 48),
+    ("rib-2x2", 64),
+    ("garter", 48),
+    ("cable-panel", 96),
 ];
 
 fn repo() -> PathBuf {

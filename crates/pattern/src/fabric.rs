@@ -14,6 +14,8 @@ use crate::spec::{Appearance, Twist};
 pub enum YarnKind {
     Warp,
     Weft,
+    /// One row of a knit.
+    Course,
 }
 
 impl YarnKind {
@@ -21,6 +23,7 @@ impl YarnKind {
         match self {
             YarnKind::Warp => "warp",
             YarnKind::Weft => "weft",
+            YarnKind::Course => "course",
         }
     }
 }
@@ -99,4 +102,62 @@ pub struct Fabric {
     pub yarns: Vec<YarnCurve>,
     /// The interlacement rows (top first) for the manifest, when the pattern is woven.
     pub interlacement_rows: Vec<String>,
+}
+
+impl Fabric {
+    /// The same fabric over `nx × ny` repeats of its tile, as one tile.
+    pub fn repeated(&self, nx: usize, ny: usize) -> Fabric {
+        let (nx, ny) = (nx.max(1), ny.max(1));
+        let tile = DVec2::new(self.tile.x * nx as f64, self.tile.y * ny as f64);
+        let mut yarns = Vec::new();
+        for y in &self.yarns {
+            // A yarn that runs along an axis is lengthened over that axis's repeats and copied
+            // over the other's.
+            let along_x = y.period.x != 0.0;
+            let (len_n, copy_n) = if along_x { (nx, ny) } else { (ny, nx) };
+            for c in 0..copy_n {
+                let offset = if along_x {
+                    DVec3::new(0.0, c as f64 * self.tile.y, 0.0)
+                } else {
+                    DVec3::new(c as f64 * self.tile.x, 0.0, 0.0)
+                };
+                let mut pts = Vec::with_capacity(y.points.len() * len_n);
+                for l in 0..len_n {
+                    let shift = y.period.extend(0.0) * l as f64 + offset;
+                    let body = &y.points[..y.points.len() - 1];
+                    pts.extend(body.iter().map(|p| *p + shift));
+                }
+                pts.push(y.points[0] + offset + y.period.extend(0.0) * len_n as f64);
+                let mut yc = y.clone();
+                yc.points = pts;
+                yc.period = y.period * len_n as f64;
+                // Copies are new threads of their set, numbered after the original ones.
+                let set = self.yarns.iter().filter(|o| o.kind == y.kind).count();
+                yc.thread = y.thread + c * set;
+                // The ply phase rate stays: it already wraps over one tile, so over several.
+                yarns.push(yc);
+            }
+        }
+        Fabric {
+            name: self.name.clone(),
+            tile,
+            yarns,
+            interlacement_rows: self.interlacement_rows.clone(),
+        }
+    }
+
+    /// Repeats the tile along its shorter side so that texels are close to square: `k` repeats
+    /// where the sides' ratio rounds to `k ≥ 2` (at most 16).
+    pub fn squared(self) -> Fabric {
+        let ratio = self.tile.x.max(self.tile.y) / self.tile.x.min(self.tile.y);
+        let k = (ratio.round() as usize).clamp(1, 16);
+        if k < 2 {
+            return self;
+        }
+        if self.tile.x > self.tile.y {
+            self.repeated(1, k)
+        } else {
+            self.repeated(k, 1)
+        }
+    }
 }

@@ -14,9 +14,11 @@
 
 pub mod error;
 pub mod fabric;
+pub mod knit;
 pub mod parse;
 pub mod raster;
 pub mod spec;
+pub mod spec_knit;
 pub mod weave;
 pub mod wif;
 pub mod woven;
@@ -79,9 +81,12 @@ pub fn load(path: &Path) -> Result<Loaded, PatternError> {
 /// referenced WIF draft.
 pub fn load_str(text: &str, name: &str, base: &Path) -> Result<Loaded, PatternError> {
     let spec = parse::parse_pattern(text, name)?;
-    let PatternSpec::Woven(w) = &spec;
-    let draft = match &w.weave {
-        spec::Weave::Wif(rel) => {
+    let weave = match &spec {
+        PatternSpec::Woven(w) => Some(&w.weave),
+        PatternSpec::Knit(_) => None,
+    };
+    let draft = match weave {
+        Some(spec::Weave::Wif(rel)) => {
             let p = if Path::new(rel).is_absolute() {
                 PathBuf::from(rel)
             } else {
@@ -137,18 +142,26 @@ fn read_text(path: &Path, name: &str) -> Result<String, PatternError> {
 impl Loaded {
     /// The pattern's output settings.
     pub fn output(&self) -> OutputSpec {
-        let PatternSpec::Woven(w) = &self.spec;
-        w.output
+        match &self.spec {
+            PatternSpec::Woven(w) => w.output,
+            PatternSpec::Knit(k) => k.output,
+        }
     }
 
     /// Checks the pattern and lowers it to the yarn intermediate form.
     pub fn lower(&self) -> Result<Fabric, PatternError> {
-        let PatternSpec::Woven(w) = &self.spec;
         let src = woven::Source {
             file: &self.source.name,
             text: &self.source.text,
         };
-        let mut f = woven::lower_woven(w, &src, self.draft.as_ref().map(|d| &d.1))?;
+        let f = match &self.spec {
+            PatternSpec::Woven(w) => {
+                woven::lower_woven(w, &src, self.draft.as_ref().map(|d| &d.1))?
+            }
+            PatternSpec::Knit(k) => knit::lower_knit(k, &src)?,
+        };
+        // Near-square texels: a long, thin tile is repeated along its short side.
+        let mut f = f.squared();
         if f.name.is_empty() {
             f.name = Path::new(&self.source.name)
                 .file_stem()

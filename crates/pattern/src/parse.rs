@@ -136,7 +136,9 @@ mod tests {
     #[test]
     fn three_line_file_parses_with_defaults() {
         let s = parse_pattern("Woven(\n  weave: Twill(over: 2, under: 1),\n)\n", "t.ron").unwrap();
-        let PatternSpec::Woven(w) = s;
+        let PatternSpec::Woven(w) = s else {
+            panic!("woven")
+        };
         assert_eq!(w.warp.plies, 3);
         assert_eq!(w.output.resolution, 1024);
     }

@@ -73,6 +73,8 @@ struct YarnConst {
     /// cos and sin of the fiber angle about the normal.
     cos_g: f64,
     sin_g: f64,
+    /// Arc length of one period of the centreline.
+    length: f64,
 }
 
 impl YarnConst {
@@ -88,6 +90,7 @@ impl YarnConst {
             groove: 0.5 * sn / (1.0 + sn),
             cos_g: gamma.cos(),
             sin_g: gamma.sin(),
+            length: y.length(),
         }
     }
 }
@@ -235,9 +238,9 @@ impl Ctx<'_> {
         let mut back = front;
         let mut best_front = (f64::INFINITY, None);
         let mut best_back = (f64::INFINITY, None);
-        // Yarn and normal of every hit, per side (at most 64 samples per texel).
-        let mut hits_front = [(0u32, DVec3::ZERO); 64];
-        let mut hits_back = [(0u32, DVec3::ZERO); 64];
+        // Yarn, arc length and normal of every hit, per side (at most 64 samples per texel).
+        let mut hits_front = [(0u32, 0.0f64, DVec3::ZERO); 64];
+        let mut hits_back = [(0u32, 0.0f64, DVec3::ZERO); 64];
         for sy in 0..ss {
             for sx in 0..ss {
                 let fu = (sx as f64 + 0.5) / ss as f64;
@@ -253,8 +256,9 @@ impl Ctx<'_> {
                 ] {
                     let Some(hit) = hit else { continue };
                     let (nrm, ply) = self.shade(&hit, sign);
-                    let yarn = self.segs[hit.seg as usize].yarn;
-                    list[acc.hits as usize] = (yarn, nrm);
+                    let seg = &self.segs[hit.seg as usize];
+                    let yarn = seg.yarn;
+                    list[acc.hits as usize] = (yarn, seg.s0 + hit.t * seg.len3, nrm);
                     acc.hits += 1;
                     acc.height_sum += hit.h;
                     if centre_dist < best.0 {
@@ -265,7 +269,9 @@ impl Ctx<'_> {
                 }
             }
         }
-        // Normal from the samples on the representative's yarn; fiber tangent from it alone.
+        // Normal from the samples on the same stretch of the representative's yarn (within two
+        // yarn widths of arc length: a knit's course passes a texel more than once); fiber
+        // tangent from the representative alone.
         for (acc, best, list) in [
             (&mut front, best_front, &hits_front),
             (&mut back, best_back, &hits_back),
@@ -274,10 +280,17 @@ impl Ctx<'_> {
                 let s = &self.segs[hit.seg as usize];
                 let axis = (s.b - s.a) / s.len3;
                 acc.tangent = fiber_tangent(&self.consts[s.yarn as usize], axis, nrm);
+                let s_rep = s.s0 + hit.t * s.len3;
+                let reach = 4.0 * s.half_width;
+                let period = self.consts[s.yarn as usize].length;
+                let near = |s1: f64| {
+                    let d = (s1 - s_rep).abs() % period;
+                    d.min(period - d) < reach
+                };
                 acc.normal_sum = list[..acc.hits as usize]
                     .iter()
-                    .filter(|h| h.0 == acc.yarn)
-                    .map(|h| h.1)
+                    .filter(|h| h.0 == acc.yarn && near(h.1))
+                    .map(|h| h.2)
                     .sum();
             }
         }

@@ -48,6 +48,8 @@
 //!   Each entry of `yarns` overrides only the fields it gives on the base yarn of the set it is
 //!   used in; `color` sets both diffuse albedos `k_rd` and `k_td`.
 //!
+//! Knitted fabrics are `Knit(...)` patterns in the same language: see [`crate::spec_knit`].
+//!
 //! Unknown fields are errors. Out-of-range values are rejected while parsing, with the field's
 //! path, its value and the allowed range.
 
@@ -63,6 +65,8 @@ pub type Rgb = [f32; 3];
 pub enum PatternSpec {
     /// A woven fabric: a weave structure and its two yarn sets.
     Woven(WovenSpec),
+    /// A knitted fabric: a stitch chart, a gauge and a yarn (see [`crate::spec_knit`]).
+    Knit(crate::spec_knit::KnitSpec),
 }
 
 /// A woven fabric.

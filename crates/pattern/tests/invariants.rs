@@ -126,11 +126,14 @@ fn every_library_pattern_gives_valid_periodic_maps() {
         check_side(&name, "back", &m.back, -1.0);
         let agree = half_tile_shift_agreement(&f, &m);
         assert!(agree > 0.999, "{name}: shifted by half a tile, only {agree} of the maps agree: the tile does not wrap");
-        let dense = f.yarns.iter().all(|y| {
-            let pitch =
-                f.tile.x / f.yarns.iter().filter(|o| o.kind == YarnKind::Warp).count() as f64;
-            y.kind != YarnKind::Warp || (2.0 * y.half_width - pitch).abs() < 1e-9
-        }) && !name.starts_with("sheer");
+        let woven = f.yarns.iter().any(|y| y.kind == YarnKind::Warp);
+        let dense = woven
+            && f.yarns.iter().all(|y| {
+                let pitch =
+                    f.tile.x / f.yarns.iter().filter(|o| o.kind == YarnKind::Warp).count() as f64;
+                y.kind != YarnKind::Warp || (2.0 * y.half_width - pitch).abs() < 1e-9
+            })
+            && !name.starts_with("sheer");
         if dense {
             assert!(
                 m.front.coverage.iter().all(|&c| c == 1.0),
@@ -175,7 +178,7 @@ fn untwisted_yarns_have_tangents_along_the_yarn() {
                 let t = s.tangent[k];
                 let along = match f.yarns[s.id[k] as usize - 1].kind {
                     YarnKind::Warp => (t[1].abs(), t[0].abs()),
-                    YarnKind::Weft => (t[0].abs(), t[1].abs()),
+                    YarnKind::Weft | YarnKind::Course => (t[0].abs(), t[1].abs()),
                 };
                 // Within 3° of the yarn's vertical plane (the crimp tilts it, the slicing approximates).
                 assert!(along.0 > 0.5 && along.1 < 0.052, "plies {plies}: tangent {t:?} of an untwisted yarn leaves its plane by more than 3°");
@@ -414,4 +417,33 @@ fn seeded_jitter_is_repeatable_and_changes_the_maps() {
     assert!(a == compile_text(&src("seed: 7"), 48).1);
     assert!(a != compile_text(&src("seed: 8"), 48).1);
     assert!(a != compile_text(&src(""), 48).1);
+}
+
+#[test]
+fn a_repeated_tile_rasterises_as_the_tile_repeated() {
+    for name in ["twill-2-1", "jersey-3ply"] {
+        let l = load(&root().join(format!("patterns/{name}.ron"))).unwrap();
+        let f = l.lower().unwrap();
+        let r = f.repeated(2, 2);
+        let s = |res| RasterSettings {
+            resolution: res,
+            supersampling: 4,
+        };
+        let (m1, m2) = (rasterise(&f, s(32), &|_| {}), rasterise(&r, s(64), &|_| {}));
+        assert_eq!(r.yarns.len(), 2 * f.yarns.len());
+        let mut agree = 0;
+        for j in 0..64 {
+            for i in 0..64 {
+                let (k1, k2) = ((j % 32) * 32 + i % 32, j * 64 + i);
+                let same = (m1.front.height[k1] - m2.front.height[k2]).abs() < 1e-5
+                    && m1.front.coverage[k1] == m2.front.coverage[k2]
+                    && dot(m1.front.normal[k1], m2.front.normal[k2]) > 0.9999;
+                agree += same as usize;
+            }
+        }
+        assert!(
+            agree as f64 / 4096.0 > 0.999,
+            "{name}: {agree} of 4096 texels agree"
+        );
+    }
 }
