@@ -306,3 +306,26 @@ fn bad_knit_charts_and_gauges_are_explained() {
         assert!(e.contains(at) && e.contains(msg), "{src}: {e}");
     }
 }
+
+#[test]
+fn bad_colourwork_is_explained() {
+    let t = tempfile::tempdir().unwrap();
+    let p = pattern(
+        t.path(),
+        "Knit(\n  colorwork: (palette: {\"R\": (1.0, 0.0, 0.0)}, rows: [\"RR\", \"RQ\"]),\n)",
+    );
+    let e = fails(t.path(), &["compile", p]);
+    assert!(
+        e.contains("p.ron:2:") && e.contains("row 2, column 2: `Q` is not in the palette (`R`)"),
+        "{e}"
+    );
+    let p = pattern(
+        t.path(),
+        "Knit(colorwork: (palette: {\"Red\": (1.0, 0.0, 0.0)}, rows: [\"R\"]))",
+    );
+    let e = fails(t.path(), &["compile", p]);
+    assert!(
+        e.contains("palette name `Red` must be a single character"),
+        "{e}"
+    );
+}

@@ -58,6 +58,9 @@ pub struct YarnCurve {
     pub half_thickness: f64,
     pub plies: PlyStructure,
     pub appearance: Appearance,
+    /// Per-segment colour (`k_rd` and `k_td`) overriding `appearance`, for colourwork: one entry
+    /// per segment (`points.len() − 1`), or empty.
+    pub segment_colors: Vec<crate::spec::Rgb>,
     /// Rate of the ply phase along the arc length (radians per mm), chosen so that the ply
     /// pattern is periodic over the tile; see [`YarnCurve::finish`].
     pub ply_rate: f64,
@@ -74,7 +77,10 @@ impl YarnCurve {
     /// Sets the ply phase rate: the twist angle `α` on a yarn of half width `a` needs
     /// `dφ/ds = tan α / a`; the phase must advance by a multiple of `2π / N` over one period so
     /// that the tile wraps, so the rate is rounded to the nearest such value (at least one step
-    /// when `α > 0`). The angle actually produced is kept in `effective_ply_twist`.
+    /// when `α > 0`). The angle actually produced is kept in `effective_ply_twist`. The ply
+    /// geometry then wraps with the tile; the ply *labels* wrap only when the tile holds whole
+    /// turns, otherwise they shift by a constant at the yarn's seam (a relabelling of identical
+    /// plies, invisible in every other map).
     pub fn finish(mut self) -> Self {
         let n = self.plies.count as f64;
         let len = self.length();
@@ -122,14 +128,17 @@ impl Fabric {
                     DVec3::new(c as f64 * self.tile.x, 0.0, 0.0)
                 };
                 let mut pts = Vec::with_capacity(y.points.len() * len_n);
+                let mut colors = Vec::with_capacity(y.segment_colors.len() * len_n);
                 for l in 0..len_n {
                     let shift = y.period.extend(0.0) * l as f64 + offset;
                     let body = &y.points[..y.points.len() - 1];
                     pts.extend(body.iter().map(|p| *p + shift));
+                    colors.extend_from_slice(&y.segment_colors);
                 }
                 pts.push(y.points[0] + offset + y.period.extend(0.0) * len_n as f64);
                 let mut yc = y.clone();
                 yc.points = pts;
+                yc.segment_colors = colors;
                 yc.period = y.period * len_n as f64;
                 // Copies are new threads of their set, numbered after the original ones.
                 let set = self.yarns.iter().filter(|o| o.kind == y.kind).count();

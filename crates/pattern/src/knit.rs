@@ -135,16 +135,80 @@ pub fn parse_chart(rows: &[String]) -> Result<ParsedChart, String> {
         }
         match width {
             None => width = Some(cells.len()),
-            Some(w) if w != cells.len() => return Err(format!(
+            Some(w) if w != cells.len() => {
+                return Err(format!(
                 "row {} has {} stitches, but row 1 has {w}: every row must be as wide as the first",
                 r + 1,
                 cells.len()
-            )),
+            ))
+            }
             _ => {}
         }
         stitches.push(cells);
     }
     Ok(ParsedChart { stitches, cables })
+}
+
+impl ParsedChart {
+    /// The chart repeated to `rows × cols` stitches (each a multiple of the chart's size).
+    pub fn tiled(&self, rows: usize, cols: usize) -> ParsedChart {
+        let (r0, c0) = (self.stitches.len(), self.stitches[0].len());
+        let stitches = (0..rows)
+            .map(|r| (0..cols).map(|c| self.stitches[r % r0][c % c0]).collect())
+            .collect();
+        let mut cables = Vec::new();
+        for rr in 0..rows / r0 {
+            for cc in 0..cols / c0 {
+                cables.extend(self.cables.iter().map(|k| Cable {
+                    row: k.row + rr * r0,
+                    col: k.col + cc * c0,
+                    ..*k
+                }));
+            }
+        }
+        ParsedChart { stitches, cables }
+    }
+}
+
+/// Colourwork rows → colours per stitch, bottom row first. Errors name row and column.
+fn parse_colorwork(cw: &crate::spec_knit::Colorwork) -> Result<Vec<Vec<crate::spec::Rgb>>, String> {
+    if cw.rows.is_empty() {
+        return Err("no rows".into());
+    }
+    let mut out = Vec::new();
+    for (r, row) in cw.rows.iter().enumerate() {
+        let cells: Result<Vec<_>, String> = row
+            .chars()
+            .filter(|c| !c.is_whitespace())
+            .enumerate()
+            .map(|(k, ch)| {
+                cw.palette.get(&ch.to_string()).copied().ok_or_else(|| {
+                    let names: Vec<String> = cw.palette.keys().map(|n| format!("`{n}`")).collect();
+                    format!(
+                        "row {}, column {}: `{ch}` is not in the palette ({})",
+                        r + 1,
+                        k + 1,
+                        names.join(", ")
+                    )
+                })
+            })
+            .collect();
+        let cells = cells?;
+        if cells.is_empty() {
+            return Err(format!("row {} is empty", r + 1));
+        }
+        if let Some(first) = out.first().map(|f: &Vec<_>| f.len()) {
+            if cells.len() != first {
+                return Err(format!(
+                    "row {} has {} stitches, but row 1 has {first}",
+                    r + 1,
+                    cells.len()
+                ));
+            }
+        }
+        out.push(cells);
+    }
+    Ok(out)
 }
 
 /// The Choi–Lo half loop for one gauge and yarn.
@@ -244,6 +308,23 @@ pub fn lower_knit(spec: &KnitSpec, src: &Source) -> Result<Fabric, PatternError>
     };
     let chart =
         parse_chart(&spec.chart.rows()).map_err(|m| diag(&["chart"], format!("chart: {m}")))?;
+    let colorwork = match &spec.colorwork {
+        Some(cw) => {
+            Some(parse_colorwork(cw).map_err(|m| diag(&["colorwork"], format!("colorwork: {m}")))?)
+        }
+        None => None,
+    };
+    let chart = match &colorwork {
+        Some(cw) => {
+            let rows = crate::weave::lcm(chart.stitches.len(), cw.len());
+            let cols = crate::weave::lcm(chart.stitches[0].len(), cw[0].len());
+            if rows * cols > 1 << 16 {
+                return Err(diag(&["colorwork"], format!("the chart and the colourwork repeat together only over {cols} × {rows} stitches; at most 65536 are allowed")));
+            }
+            chart.tiled(rows, cols)
+        }
+        None => chart,
+    };
     let (w, c) = spec.gauge.loop_mm();
     let (w, c) = (w as f64, c as f64);
     let y = &spec.yarn;
@@ -351,6 +432,15 @@ pub fn lower_knit(spec: &KnitSpec, src: &Source) -> Result<Fabric, PatternError>
             appearance.k_rd = col;
             appearance.k_td = col;
         }
+        let segment_colors = match &colorwork {
+            Some(cw) => {
+                let row = &cw[r % cw.len()];
+                (0..cols)
+                    .flat_map(|k| std::iter::repeat_n(row[k % row.len()], 2 * POINTS_PER_HALF_LOOP))
+                    .collect()
+            }
+            None => Vec::new(),
+        };
         yarns.push(
             YarnCurve {
                 kind: YarnKind::Course,
@@ -364,6 +454,7 @@ pub fn lower_knit(spec: &KnitSpec, src: &Source) -> Result<Fabric, PatternError>
                 appearance,
                 ply_rate: 0.0,
                 effective_ply_twist: 0.0,
+                segment_colors,
             }
             .finish(),
         );

@@ -57,6 +57,8 @@ struct Segment {
     slope: f64,
     half_width: f64,
     vert_half: f64,
+    /// Index of the segment within its yarn.
+    local: u32,
     /// How far past its ends the segment's round cap must be looked up (bends only).
     cap_reach: f64,
     yarn: u32,
@@ -174,8 +176,9 @@ struct Texel {
     samples: u32,
     height_sum: f64,
     normal_sum: DVec3,
-    /// Representative hit: yarn index, ply, tangent.
+    /// Representative hit: yarn index, segment within the yarn, ply, tangent.
     yarn: u32,
+    seg: u32,
     ply: u32,
     tangent: DVec3,
 }
@@ -199,9 +202,10 @@ fn store(m: &mut SideMaps, k: usize, t: Texel, fabric: &Fabric, gap_height: f64)
     m.id[k] = t.yarn + 1;
     m.ply[k] = t.ply;
     m.k_rs[k] = a.k_rs;
-    m.k_rd[k] = a.k_rd;
+    let colour = y.segment_colors.get(t.seg as usize);
+    m.k_rd[k] = colour.copied().unwrap_or(a.k_rd);
     m.k_ts[k] = a.k_ts;
-    m.k_td[k] = a.k_td;
+    m.k_td[k] = colour.copied().unwrap_or(a.k_td);
     m.params[k] = [a.sigma, a.thickness, a.w];
 }
 
@@ -232,6 +236,7 @@ impl Ctx<'_> {
             height_sum: 0.0,
             normal_sum: DVec3::ZERO,
             yarn: 0,
+            seg: 0,
             ply: 0,
             tangent: DVec3::X,
         };
@@ -264,6 +269,7 @@ impl Ctx<'_> {
                     if centre_dist < best.0 {
                         *best = (centre_dist, Some((hit, nrm)));
                         acc.yarn = yarn;
+                        acc.seg = seg.local;
                         acc.ply = ply;
                     }
                 }
@@ -444,7 +450,7 @@ fn build_segments(fabric: &Fabric) -> Vec<Segment> {
     for (yi, y) in fabric.yarns.iter().enumerate() {
         let first = segs.len();
         let mut s0 = 0.0;
-        for w in y.points.windows(2) {
+        for (local, w) in y.points.windows(2).enumerate() {
             let (a, b) = (w[0], w[1]);
             let d2 = b.truncate() - a.truncate();
             let len2 = d2.length();
@@ -471,6 +477,7 @@ fn build_segments(fabric: &Fabric) -> Vec<Segment> {
                 slope,
                 half_width: y.half_width,
                 vert_half: vert,
+                local: local as u32,
                 cap_reach: 0.0,
                 yarn: yi as u32,
             });

@@ -17,6 +17,8 @@
 //!         appearance: (k_rd: (0.7, 0.2, 0.2)),
 //!     ),
 //!     row_colors: [(0.7, 0.2, 0.2), (0.8, 0.8, 0.75)],   // optional stripes, repeated
+//!     colorwork: (palette: {"R": (0.7, 0.1, 0.1), "W": (0.9, 0.9, 0.85)},
+//!                 rows: ["RWWR", "WRRW"]),              // optional per-stitch colours
 //!     output: (resolution: 1024),
 //! )
 //! ```
@@ -54,6 +56,9 @@ pub struct KnitSpec {
     /// Colours of successive rows (setting `k_rd` and `k_td`), repeated over the chart's rows.
     #[serde(default, deserialize_with = "de_rgb_list")]
     pub row_colors: Vec<Rgb>,
+    /// Per-stitch colours (colourwork), overriding `row_colors`.
+    #[serde(default)]
+    pub colorwork: Option<Colorwork>,
     #[serde(default)]
     pub output: OutputSpec,
 }
@@ -104,6 +109,35 @@ impl Chart {
             Chart::Rows(r) => r.clone(),
         }
     }
+}
+
+/// Per-stitch colours: a chart of palette symbols, bottom row first, one symbol per stitch,
+/// left to right as seen on the front. It repeats on its own; the tile covers both it and the
+/// stitch chart (the least common multiple of their sizes).
+#[derive(Debug, Clone, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct Colorwork {
+    /// Single-character names → linear RGB albedos (`k_rd` and `k_td`).
+    #[serde(deserialize_with = "de_palette")]
+    pub palette: std::collections::BTreeMap<String, Rgb>,
+    pub rows: Vec<String>,
+}
+
+fn de_palette<'de, D: Deserializer<'de>>(
+    d: D,
+) -> Result<std::collections::BTreeMap<String, Rgb>, D::Error> {
+    use serde::de::Error;
+    let m = std::collections::BTreeMap::<String, (f32, f32, f32)>::deserialize(d)?;
+    m.into_iter()
+        .map(|(k, v)| {
+            if k.chars().count() != 1 {
+                return Err(D::Error::custom(format!(
+                    "palette name `{k}` must be a single character"
+                )));
+            }
+            Ok((k, rgb(v)?))
+        })
+        .collect()
 }
 
 /// Knitting gauge.

@@ -234,6 +234,7 @@ fn curve(
         appearance: t.appearance,
         ply_rate: 0.0,
         effective_ply_twist: 0.0,
+        segment_colors: Vec::new(),
     }
     .finish()
 }

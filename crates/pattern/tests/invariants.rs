@@ -447,3 +447,50 @@ fn a_repeated_tile_rasterises_as_the_tile_repeated() {
         );
     }
 }
+
+#[test]
+fn ply_boundaries_cross_the_yarn_at_the_ply_twist_angle() {
+    // Flat weft floats over thinner warps, so the front shows the weft's plies; 2 picks of 7 mm
+    // (a length over which 30° is realised to within 1°).
+    let src = "Woven(weave: Matrix([\".......\", \".......\"]), \
+        warp: (spacing: Pitch(1.0), thickness: 0.2, crimp: 0.0), \
+        weft: (spacing: Pitch(1.0), thickness: 0.6, width: 1.0, crimp: 0.0, plies: 3, ply_twist: 30.0, fiber_twist: 0.0))";
+    let (f, m) = compile_text(src, 256);
+    let weft = f.yarns.iter().find(|y| y.kind == YarnKind::Weft).unwrap();
+    let alpha = weft.effective_ply_twist;
+    assert!(
+        (alpha.to_degrees() - 30.0).abs() < 2.0,
+        "effective twist {}",
+        alpha.to_degrees()
+    );
+    let a = weft.half_width;
+    let n = m.resolution as usize;
+    let texel = f.tile.x / n as f64;
+    // Pick 0's centre is at y = 0.5 mm; a line 0.2 a above it crosses the boundaries shifted by
+    // 0.2 a / tan α along the yarn.
+    let row_at = |y: f64| ((1.0 - y / f.tile.y) * n as f64) as usize;
+    let boundaries = |row: usize| -> Vec<f64> {
+        (0..n)
+            .filter(|&i| m.front.ply[row * n + i] != m.front.ply[row * n + (i + 1) % n])
+            .map(|i| (i as f64 + 1.0) * texel)
+            .collect()
+    };
+    // The yarn starts at warp 0 (x = 0.5 mm): four 1/3 turns over the tile relabel the plies
+    // there (the geometry wraps; the labels do not), so that seam is left out.
+    let seam = |x: &f64| (x - 0.5).abs() > 2.0 * texel;
+    let b0: Vec<f64> = boundaries(row_at(0.5)).into_iter().filter(seam).collect();
+    let b1: Vec<f64> = boundaries(row_at(0.5 + 0.2 * a))
+        .into_iter()
+        .filter(seam)
+        .collect();
+    assert!(b0.len() >= 3 && b0.len() == b1.len(), "{b0:?} vs {b1:?}");
+    let expect = 0.2 * a / alpha.tan();
+    for (x0, x1) in b0.iter().zip(&b1) {
+        let mut d = (x1 - x0).abs();
+        d = d.min(f.tile.x - d);
+        assert!(
+            (d - expect).abs() < 2.5 * texel,
+            "boundary shift {d} mm, expected {expect} mm"
+        );
+    }
+}

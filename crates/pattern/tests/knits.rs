@@ -209,3 +209,42 @@ fn library_knits_load() {
     let chart = clothc_pattern::spec_knit::Chart::CablePanel.rows();
     assert!(clothc_pattern::knit::parse_chart(&chart).unwrap().stitches[0].len() >= 12);
 }
+
+#[test]
+fn colourwork_colours_each_stitch() {
+    let src = "Knit(chart: Stockinette, yarn: (plies: 1), colorwork: (palette: {\"R\": (0.8, 0.1, 0.1), \"W\": (0.9, 0.9, 0.9)}, rows: [\"RWW\", \"WRW\"]))";
+    let (f, m) = compile_text(src, 96);
+    // The tile covers the 3 × 2 colourwork repeat of the 1 × 1 chart (rows repeated once more
+    // to keep texels near square).
+    assert_eq!(f.yarns.len(), 4);
+    let rows = f.yarns.len() as f64;
+    let n = m.resolution as usize;
+    let expect = [["R", "W", "W"], ["W", "R", "W"]];
+    for (r, row) in expect.iter().enumerate() {
+        for (k, name) in row.iter().enumerate() {
+            let mut red = 0;
+            let mut total = 0;
+            for j in 0..n {
+                for i in 0..n {
+                    // Position in stitches and rows.
+                    let x = (i as f64 + 0.5) / n as f64 * 3.0;
+                    let y = (1.0 - (j as f64 + 0.5) / n as f64) * rows;
+                    // The visible legs of stitch (r, k) on the front, in every repeat: the legs
+                    // of a Choi–Lo loop show most clearly 0.65–0.85 of a course above its base
+                    // (lower down, the legs of the loop below still cover them).
+                    let in_row = (y.floor() as usize) % 2 == r && (y.fract() - 0.75).abs() < 0.1;
+                    if x as usize == k && in_row && m.front.id[j * n + i] != 0 {
+                        total += 1;
+                        red += (m.front.k_rd[j * n + i][1] < 0.5) as usize;
+                    }
+                }
+            }
+            let frac = red as f64 / total as f64;
+            if *name == "R" {
+                assert!(frac > 0.8, "stitch ({r}, {k}) should be red: {frac}");
+            } else {
+                assert!(frac < 0.2, "stitch ({r}, {k}) should be white: {frac}");
+            }
+        }
+    }
+}
