@@ -22,6 +22,7 @@ pub fn parse_pattern(src: &str, file: &str) -> Result<PatternSpec, PatternError>
             let path = e.path().to_string();
             let path = path
                 .strip_prefix("Woven")
+                .or_else(|| path.strip_prefix("Knit"))
                 .unwrap_or(&path)
                 .trim_start_matches('.')
                 .to_string();

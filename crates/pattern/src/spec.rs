@@ -375,6 +375,10 @@ pub fn check_range<T: PartialOrd + std::fmt::Display + Copy>(
     } else {
         let l = if lo_open { "(" } else { "[" };
         let h = if hi_open { ")" } else { "]" };
+        let hi = match hi.to_string().as_str() {
+            "inf" => "∞".to_string(),
+            h => h.to_string(),
+        };
         Err(format!(
             "{v} is out of range: {what} must be in {l}{lo}, {hi}{h}"
         ))
@@ -392,13 +396,13 @@ fn finite<'de, D: Deserializer<'de>>(d: D) -> Result<f32, D::Error> {
 
 macro_rules! ranged_f32 {
     ($name:ident, $opt:ident, $lo:expr, $hi:expr, $lo_open:expr, $hi_open:expr, $what:expr) => {
-        fn $name<'de, D: Deserializer<'de>>(d: D) -> Result<f32, D::Error> {
+        pub(crate) fn $name<'de, D: Deserializer<'de>>(d: D) -> Result<f32, D::Error> {
             let v = finite(d)?;
             check_range(v, $lo, $hi, $lo_open, $hi_open, $what).map_err(D::Error::custom)
         }
         /// Present means given: the plain value, no `Some(..)` needed.
         #[allow(dead_code)]
-        fn $opt<'de, D: Deserializer<'de>>(d: D) -> Result<Option<f32>, D::Error> {
+        pub(crate) fn $opt<'de, D: Deserializer<'de>>(d: D) -> Result<Option<f32>, D::Error> {
             $name(d).map(Some)
         }
     };
@@ -408,18 +412,18 @@ ranged_f32!(
     de_positive,
     de_opt_positive,
     0.0,
-    f32::MAX,
+    f32::INFINITY,
     true,
-    false,
+    true,
     "the value"
 );
 ranged_f32!(
     de_nonneg,
     de_opt_nonneg,
     0.0,
-    f32::MAX,
+    f32::INFINITY,
     false,
-    false,
+    true,
     "the value"
 );
 ranged_f32!(
@@ -443,7 +447,7 @@ ranged_f32!(
     "a jitter fraction"
 );
 
-fn de_rgb<'de, D: Deserializer<'de>>(d: D) -> Result<Rgb, D::Error> {
+pub(crate) fn de_rgb<'de, D: Deserializer<'de>>(d: D) -> Result<Rgb, D::Error> {
     let v = <(f32, f32, f32)>::deserialize(d)?;
     for c in [v.0, v.1, v.2] {
         if !c.is_finite() || !(0.0..=1.0).contains(&c) {
@@ -456,13 +460,13 @@ fn de_rgb<'de, D: Deserializer<'de>>(d: D) -> Result<Rgb, D::Error> {
     Ok([v.0, v.1, v.2])
 }
 
-fn de_opt_rgb<'de, D: Deserializer<'de>>(d: D) -> Result<Option<Rgb>, D::Error> {
+pub(crate) fn de_opt_rgb<'de, D: Deserializer<'de>>(d: D) -> Result<Option<Rgb>, D::Error> {
     de_rgb(d).map(Some)
 }
 
 macro_rules! ranged_uint {
     ($name:ident, $t:ty, $lo:expr, $hi:expr, $what:expr) => {
-        fn $name<'de, D: Deserializer<'de>>(d: D) -> Result<$t, D::Error> {
+        pub(crate) fn $name<'de, D: Deserializer<'de>>(d: D) -> Result<$t, D::Error> {
             let v = u64::deserialize(d)?;
             let v = check_range(v, $lo, $hi, false, false, $what).map_err(D::Error::custom)?;
             Ok(v as $t)
@@ -471,7 +475,17 @@ macro_rules! ranged_uint {
 }
 
 ranged_uint!(de_plies, u8, 1, 8, "the number of plies");
+ranged_f32!(
+    de_compression,
+    de_opt_compression,
+    0.0,
+    1.0,
+    true,
+    false,
+    "compression"
+);
 ranged_uint!(de_basket, u32, 1, 64, "the basket size");
+ranged_uint!(de_rib, u32, 1, 16, "the rib width");
 ranged_uint!(de_float_count, u32, 1, 64, "a float length");
 ranged_uint!(de_shafts, u32, 5, 64, "the number of satin shafts");
 ranged_uint!(

@@ -37,7 +37,10 @@
 
 use serde::{Deserialize, Deserializer};
 
-use crate::spec::{Appearance, OutputSpec, Rgb, Twist};
+use crate::spec::{
+    de_compression, de_opt_rgb, de_plies, de_positive, de_rgb, de_rib, de_twist, Appearance,
+    OutputSpec, Rgb, Twist,
+};
 
 /// A knitted fabric.
 #[derive(Debug, Clone, Deserialize, PartialEq)]
@@ -135,7 +138,13 @@ fn de_palette<'de, D: Deserializer<'de>>(
                     "palette name `{k}` must be a single character"
                 )));
             }
-            Ok((k, rgb(v)?))
+            let [r, g, b] = [v.0, v.1, v.2];
+            if [r, g, b].iter().any(|c| !c.is_finite() || !(0.0..=1.0).contains(c)) {
+                return Err(D::Error::custom(format!(
+                    "palette colour `{k}` ({r}, {g}, {b}) is out of range: each component must be in [0, 1]"
+                )));
+            }
+            Ok((k, [r, g, b]))
         })
         .collect()
 }
@@ -145,16 +154,16 @@ fn de_palette<'de, D: Deserializer<'de>>(
 pub enum Gauge {
     /// Stitches and rows per 10 cm.
     PerTenCm {
-        #[serde(deserialize_with = "de_count")]
+        #[serde(deserialize_with = "de_positive")]
         stitches: f32,
-        #[serde(deserialize_with = "de_count")]
+        #[serde(deserialize_with = "de_positive")]
         rows: f32,
     },
     /// Loop width and height (course spacing) in mm.
     Loop {
-        #[serde(deserialize_with = "de_count")]
+        #[serde(deserialize_with = "de_positive")]
         width: f32,
-        #[serde(deserialize_with = "de_count")]
+        #[serde(deserialize_with = "de_positive")]
         height: f32,
     },
 }
@@ -183,7 +192,7 @@ impl Gauge {
 #[serde(deny_unknown_fields, default)]
 pub struct KnitYarn {
     /// Diameter in mm of the relaxed yarn (default 1.1).
-    #[serde(deserialize_with = "de_count")]
+    #[serde(deserialize_with = "de_positive")]
     pub diameter: f32,
     /// Flattening in (0, 1]: the cross-section becomes `d/√c` wide and `d·√c` thick (default 0.85).
     #[serde(deserialize_with = "de_compression")]
@@ -218,69 +227,12 @@ impl Default for KnitYarn {
     }
 }
 
-fn range_f32<'de, D: Deserializer<'de>>(
-    d: D,
-    lo: f32,
-    hi: f32,
-    lo_open: bool,
-    hi_open: bool,
-    what: &str,
-) -> Result<f32, D::Error> {
-    use serde::de::Error;
-    let v = f32::deserialize(d)?;
-    if !v.is_finite() {
-        return Err(D::Error::custom(format!("{v} is not a finite number")));
-    }
-    crate::spec::check_range(v, lo, hi, lo_open, hi_open, what).map_err(D::Error::custom)
-}
-
-fn de_count<'de, D: Deserializer<'de>>(d: D) -> Result<f32, D::Error> {
-    range_f32(d, 0.0, 1e4, true, false, "the value")
-}
-
-fn de_compression<'de, D: Deserializer<'de>>(d: D) -> Result<f32, D::Error> {
-    range_f32(d, 0.0, 1.0, true, false, "compression")
-}
-
-fn de_twist<'de, D: Deserializer<'de>>(d: D) -> Result<f32, D::Error> {
-    range_f32(d, 0.0, 90.0, false, true, "a twist angle (degrees)")
-}
-
-fn de_plies<'de, D: Deserializer<'de>>(d: D) -> Result<u8, D::Error> {
-    use serde::de::Error;
-    let v = u64::deserialize(d)?;
-    crate::spec::check_range(v, 1, 8, false, false, "the number of plies")
-        .map(|v| v as u8)
-        .map_err(D::Error::custom)
-}
-
-fn de_rib<'de, D: Deserializer<'de>>(d: D) -> Result<u32, D::Error> {
-    use serde::de::Error;
-    let v = u64::deserialize(d)?;
-    crate::spec::check_range(v, 1, 16, false, false, "the rib width")
-        .map(|v| v as u32)
-        .map_err(D::Error::custom)
-}
-
-fn rgb<E: serde::de::Error>(v: (f32, f32, f32)) -> Result<Rgb, E> {
-    for c in [v.0, v.1, v.2] {
-        if !c.is_finite() || !(0.0..=1.0).contains(&c) {
-            return Err(E::custom(format!(
-                "({}, {}, {}) is out of range: each colour component must be in [0, 1]",
-                v.0, v.1, v.2
-            )));
+fn de_rgb_list<'de, D: Deserializer<'de>>(d: D) -> Result<Vec<Rgb>, D::Error> {
+    struct C(Rgb);
+    impl<'de> Deserialize<'de> for C {
+        fn deserialize<D2: Deserializer<'de>>(d: D2) -> Result<Self, D2::Error> {
+            de_rgb(d).map(C)
         }
     }
-    Ok([v.0, v.1, v.2])
-}
-
-fn de_opt_rgb<'de, D: Deserializer<'de>>(d: D) -> Result<Option<Rgb>, D::Error> {
-    rgb(<(f32, f32, f32)>::deserialize(d)?).map(Some)
-}
-
-fn de_rgb_list<'de, D: Deserializer<'de>>(d: D) -> Result<Vec<Rgb>, D::Error> {
-    Vec::<(f32, f32, f32)>::deserialize(d)?
-        .into_iter()
-        .map(rgb)
-        .collect()
+    Ok(Vec::<C>::deserialize(d)?.into_iter().map(|c| c.0).collect())
 }
