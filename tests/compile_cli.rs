@@ -329,3 +329,39 @@ fn bad_colourwork_is_explained() {
         "{e}"
     );
 }
+
+#[test]
+fn an_interrupted_compile_leaves_no_bundle_a_later_run_would_trust() {
+    let t = tempfile::tempdir().unwrap();
+    let p = pattern(
+        t.path(),
+        "Woven(weave: Twill(over: 2, under: 1), output: (resolution: 2048))",
+    );
+    let mut child = Command::new(env!("CARGO_BIN_EXE_clothc"))
+        .args(["compile", p, "-o", "k.bundle"])
+        .current_dir(t.path())
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .unwrap();
+    std::thread::sleep(std::time::Duration::from_millis(400));
+    let _ = child.kill();
+    let _ = child.wait();
+    let dest = t.path().join("k.bundle");
+    // Killed mid-way there is no bundle; had it finished, the bundle is whole.
+    if dest.exists() {
+        assert!(clothc_bundle::read_map_bundle(&dest).is_ok());
+    }
+    let o = clothc(
+        t.path(),
+        &["compile", p, "-o", "k.bundle", "--resolution", "16"],
+    );
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(clothc_bundle::read_map_bundle(&dest).is_ok());
+    let left: Vec<String> = std::fs::read_dir(t.path())
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().to_string())
+        .filter(|n| n.starts_with('.'))
+        .collect();
+    assert!(left.is_empty(), "temporary directories left: {left:?}");
+}

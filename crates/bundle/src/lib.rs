@@ -117,6 +117,7 @@ pub fn write_dir_atomically(
         .ok_or_else(|| BundleError::invalid(dest, "the output path has no file name"))?
         .to_string_lossy()
         .to_string();
+    remove_stale_siblings(parent, &name);
     let tmp = parent.join(format!(".{name}.tmp-{}", std::process::id()));
     if tmp.exists() {
         fs::remove_dir_all(&tmp).map_err(|e| BundleError::io(&tmp, e))?;
@@ -142,6 +143,37 @@ pub fn write_dir_atomically(
         let _ = fs::remove_dir_all(&old);
     }
     Ok(())
+}
+
+/// Removes `.NAME.tmp-PID` and `.NAME.old-PID` directories left by interrupted writes whose
+/// process is gone (Linux: no `/proc/PID`; elsewhere only this process's own).
+fn remove_stale_siblings(parent: &Path, name: &str) {
+    let Ok(entries) = fs::read_dir(parent) else {
+        return;
+    };
+    for e in entries.flatten() {
+        let file = e.file_name().to_string_lossy().to_string();
+        let Some(rest) = file.strip_prefix(&format!(".{name}.")) else {
+            continue;
+        };
+        let Some(pid) = rest
+            .strip_prefix("tmp-")
+            .or_else(|| rest.strip_prefix("old-"))
+        else {
+            continue;
+        };
+        let Ok(pid) = pid.parse::<u32>() else {
+            continue;
+        };
+        let gone = if Path::new("/proc/self").exists() {
+            !Path::new(&format!("/proc/{pid}")).exists()
+        } else {
+            pid == std::process::id()
+        };
+        if gone || pid == std::process::id() {
+            let _ = fs::remove_dir_all(e.path());
+        }
+    }
 }
 
 /// Writes a compiled map bundle atomically.

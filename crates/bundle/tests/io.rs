@@ -223,3 +223,16 @@ fn failed_write_leaves_nothing_behind() {
     });
     assert!(read_map_bundle(&d).is_ok());
 }
+
+#[test]
+fn leftovers_of_interrupted_writes_are_cleaned_up() {
+    let t = tempfile::tempdir().unwrap();
+    let d = t.path().join("d.bundle");
+    // A process that no longer exists left its temporary directory behind.
+    let stale = t.path().join(".d.bundle.tmp-4000000000");
+    fs::create_dir(&stale).unwrap();
+    fs::write(stale.join("maps.exr"), "half").unwrap();
+    write(&d, 4);
+    assert!(!stale.exists(), "stale temporary directory removed");
+    assert!(read_map_bundle(&d).is_ok());
+}

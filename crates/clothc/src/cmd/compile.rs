@@ -103,8 +103,15 @@ pub fn run(a: Args) -> Result<(), CliError> {
         yarns: yarn_records(&fabric),
         parts: map_parts(),
     };
-    clothc_bundle::write_map_bundle(&dest, &manifest, &maps)
-        .map_err(|e| CliError::from_error(&e))?;
+    let spinner = ProgressBar::with_draw_target(None, ProgressDrawTarget::hidden());
+    if shown.load(Ordering::Relaxed) || resolution >= 1024 {
+        spinner.set_draw_target(ProgressDrawTarget::stderr());
+        spinner.set_message(format!("writing {}", dest.join("maps.exr").display()));
+        spinner.enable_steady_tick(Duration::from_millis(120));
+    }
+    let written = clothc_bundle::write_map_bundle(&dest, &manifest, &maps);
+    spinner.finish_and_clear();
+    written.map_err(|e| CliError::from_error(&e))?;
     let cov = |c: &[f32]| 100.0 * c.iter().map(|&x| x as f64).sum::<f64>() / c.len() as f64;
     println!(
         "compiled {}: {n}×{n} texels, {ss} samples/texel, tile {:.3}×{:.3} mm, {} yarns, coverage {:.1}% front / {:.1}% back → {} (rasterised in {raster_s:.2} s, {:.2} s in all)",
