@@ -142,7 +142,7 @@ impl Camera {
         } else {
             CameraRay {
                 o: self.origin,
-                d: self.to_world_dir(dir_cam.normalize()),
+                d: self.to_world_dir(dir_cam),
             }
         }
     }

@@ -17,7 +17,10 @@
 //! - [`render()`]: the tiled, multi-threaded, deterministic driver.
 
 pub mod camera;
+#[cfg(test)]
+mod chi2;
 pub mod distrib;
+pub mod envmap;
 pub mod error;
 pub mod film;
 pub mod geometry;

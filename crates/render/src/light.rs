@@ -6,17 +6,13 @@
 //! sphere lights are analytic spheres sampled uniformly in the cone of
 //! directions they subtend (pbrt-v4), so the geometry that is sampled is
 //! exactly the geometry that is intersected.
-//! Environment directions use Mitsuba 3's equirectangular (lat-long) mapping in
-//! a y-up world, written out in [`EnvMap::dir_to_uv`]: image row 0 is the zenith
-//! (`+y`), the left edge (`u = 0`) looks along `−z` and the centre column along `+z`.
+//! Environment maps live in [`crate::envmap`].
 
-use crate::distrib::{Distribution1D, Distribution2D};
+use crate::distrib::Distribution1D;
+pub use crate::envmap::EnvMap;
 use crate::geometry::Sphere;
-use crate::math::{
-    luminance, sample_uniform_sphere, sample_uniform_triangle, Frame, Rgb, UNIFORM_SPHERE_PDF,
-};
-use crate::texture::RgbImage;
-use glam::{Mat3, Vec3};
+use crate::math::{sample_uniform_sphere, sample_uniform_triangle, Frame, Rgb, UNIFORM_SPHERE_PDF};
+use glam::Vec3;
 use std::f32::consts::PI;
 
 /// Incident light at a point, from a light sample.
@@ -157,80 +153,6 @@ impl SphereLight {
         let n = frame.to_world(-w);
         let pl = s.center + n * s.radius;
         Some((pl, n, 1.0 / (2.0 * PI * one_minus_cos_max)))
-    }
-}
-
-/// An equirectangular environment map with luminance × sin θ importance sampling.
-#[derive(Debug, Clone)]
-pub struct EnvMap {
-    pub image: RgbImage,
-    pub scale: f32,
-    /// World → map rotation (inverse of the scene transform).
-    pub to_local: Mat3,
-    pub to_world: Mat3,
-    pub distrib: Distribution2D,
-}
-
-impl EnvMap {
-    pub fn new(image: RgbImage, scale: f32, to_world: Mat3) -> Self {
-        let (w, h) = (image.width as usize, image.height as usize);
-        let mut f = vec![0.0f32; w * h];
-        for y in 0..h {
-            let sin_t = (PI * (y as f32 + 0.5) / h as f32).sin();
-            for x in 0..w {
-                f[y * w + x] = luminance(image.data[y * w + x]).max(0.0) * sin_t;
-            }
-        }
-        EnvMap {
-            distrib: Distribution2D::new(&f, w, h),
-            image,
-            scale,
-            to_local: to_world.inverse(),
-            to_world,
-        }
-    }
-
-    /// Mitsuba 3's lat-long mapping (y-up): `θ = acos(d.y)`, `φ = atan2(d.x, -d.z)`,
-    /// `u = φ / 2π` (wrapped into `[0,1)`), `v = θ / π` (0 at the top row).
-    pub fn dir_to_uv(d: Vec3) -> [f32; 2] {
-        let u = d.x.atan2(-d.z) / (2.0 * PI);
-        let u = if u < 0.0 { u + 1.0 } else { u };
-        [u.min(1.0 - f32::EPSILON), d.y.clamp(-1.0, 1.0).acos() / PI]
-    }
-
-    pub fn uv_to_dir(uv: [f32; 2]) -> Vec3 {
-        let (st, ct) = (uv[1] * PI).sin_cos();
-        let (sp, cp) = (uv[0] * 2.0 * PI).sin_cos();
-        Vec3::new(sp * st, ct, -cp * st)
-    }
-
-    fn lookup(&self, uv: [f32; 2]) -> Rgb {
-        let x = ((uv[0] * self.image.width as f32) as i64).min(self.image.width as i64 - 1);
-        let y = ((uv[1] * self.image.height as f32) as i64).min(self.image.height as i64 - 1);
-        self.image.texel(x, y) * self.scale
-    }
-
-    pub fn le(&self, w: Vec3) -> Rgb {
-        self.lookup(Self::dir_to_uv(self.to_local * w))
-    }
-
-    pub fn pdf(&self, w: Vec3) -> f32 {
-        let uv = Self::dir_to_uv(self.to_local * w);
-        let st = (uv[1] * PI).sin();
-        if st <= 0.0 {
-            return 0.0;
-        }
-        self.distrib.pdf(uv) / (2.0 * PI * PI * st)
-    }
-
-    pub fn sample(&self, u: [f32; 2]) -> Option<(Vec3, Rgb, f32)> {
-        let (uv, p) = self.distrib.sample(u);
-        let st = (uv[1] * PI).sin();
-        if p <= 0.0 || st <= 0.0 {
-            return None;
-        }
-        let d = self.to_world * Self::uv_to_dir(uv);
-        Some((d, self.lookup(uv), p / (2.0 * PI * PI * st)))
     }
 }
 
@@ -403,60 +325,8 @@ impl Light {
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn latlong_round_trip_and_orientation() {
-        for uv in [[0.1, 0.2], [0.6, 0.5], [0.9, 0.8]] {
-            let d = EnvMap::uv_to_dir(uv);
-            let b = EnvMap::dir_to_uv(d);
-            assert!((uv[0] - b[0]).abs() < 1e-5 && (uv[1] - b[1]).abs() < 1e-5);
-        }
-        assert!(EnvMap::uv_to_dir([0.3, 0.0]).y > 0.999);
-        assert!((EnvMap::uv_to_dir([0.0, 0.5]) - -Vec3::Z).length() < 1e-6);
-    }
-
-    #[test]
-    fn envmap_sampling_pdf_consistent_and_normalised() {
-        let (w, h) = (8u32, 4u32);
-        let data = (0..w * h)
-            .map(|i| Rgb::splat(1.0 + (i % 5) as f32))
-            .collect();
-        let m = EnvMap::new(
-            RgbImage {
-                width: w,
-                height: h,
-                data,
-            },
-            1.0,
-            Mat3::IDENTITY,
-        );
-        // ∫ pdf dω = 1 via uniform sphere quadrature.
-        let n = 200;
-        let mut s = 0.0;
-        for i in 0..n {
-            for j in 0..n {
-                let d = sample_uniform_sphere([
-                    (i as f32 + 0.5) / n as f32,
-                    (j as f32 + 0.5) / n as f32,
-                ]);
-                s += m.pdf(d) / UNIFORM_SPHERE_PDF;
-            }
-        }
-        assert!(
-            (s / (n * n) as f32 - 1.0).abs() < 0.01,
-            "{}",
-            s / (n * n) as f32
-        );
-        for k in 0..50 {
-            let (d, _, p) = m
-                .sample([
-                    (k as f32 + 0.3) / 50.0,
-                    ((k * 17) % 50) as f32 / 50.0 + 0.01,
-                ])
-                .unwrap();
-            assert!((m.pdf(d) - p).abs() < 1e-3 * p, "{} {}", m.pdf(d), p);
-        }
-    }
+    use crate::texture::RgbImage;
+    use glam::Mat3;
 
     /// Cone sampling integrates the subtended solid angle and its pdf matches.
     #[test]
@@ -509,5 +379,55 @@ mod tests {
         assert!(Light::Area(a)
             .sample_li(Vec3::new(0.5, 0.5, -2.0), 0.3, [0.5, 0.5])
             .is_none());
+    }
+
+    #[test]
+    fn chi_square_of_light_samplers() {
+        use crate::chi2::{chi2_test, random_pair};
+        let (w, h) = (16u32, 8u32);
+        let data = (0..w * h)
+            .map(|i| Rgb::splat(0.1 + ((i * 7) % 11) as f32))
+            .collect();
+        let rot = Mat3::from_rotation_y(0.4);
+        let m = EnvMap::new(
+            RgbImage {
+                width: w,
+                height: h,
+                data,
+            },
+            1.0,
+            rot,
+        );
+        chi2_test(
+            "envmap",
+            200_000,
+            |i| m.sample(random_pair(i, 0)).map(|s| s.0),
+            |d| m.pdf(d),
+        );
+        // On the equator of the chi-square grid: its cells are thin slivers at the poles,
+        // where the quadrature of a cone edge would need far more points.
+        let sphere = Sphere {
+            center: Vec3::new(1.5, 0.2, 0.3),
+            radius: 0.6,
+            rot: Mat3::IDENTITY,
+            flip: false,
+        };
+        let sl = SphereLight {
+            sphere,
+            radiance: Rgb::ONE,
+        };
+        let p = Vec3::ZERO;
+        chi2_test(
+            "sphere light",
+            200_000,
+            |i| sl.sample(p, random_pair(i, 0)).map(|(pl, _, _)| pl - p),
+            |d| match sphere.intersect(p.into(), d.into(), 0.0, f32::INFINITY) {
+                Some(t) => {
+                    let pl = p + d * t;
+                    sl.pdf_solid_angle(p, pl, (pl - sphere.center).normalize())
+                }
+                None => 0.0,
+            },
+        );
     }
 }

@@ -16,6 +16,18 @@
 //!   `1 − c`, and the two together conserve energy.
 //! - The local frame's `+x` follows `dp/du` (the cloth's weft, `+u`), `+y` is
 //!   `+v` (warp) up to orthogonalisation.
+//!
+//! # Adding a model (the cloth BSDF)
+//! 1. A `Bsdf` variant holding the resolved per-hit parameters, with `f`,
+//!    `pdf` and `sample` forwarding to the model (which may set
+//!    [`BsdfSample::delta`] for lobes with no density).
+//! 2. A `Material` variant holding its maps; `bsdf(ctx)` looks them up with
+//!    `ctx.uv`, `ctx.front` and `ctx.footprint` (world-space ray width, for
+//!    the mip level), and `pass_through(ctx, wo)` returns the direction- and
+//!    side-dependent straight-through weight (gaps, unscattered slab light).
+//! 3. `has_pass_through` true where that weight can be non-zero, so shadow
+//!    rays look for the surfaces they cross.
+//! 4. A `MaterialDesc` variant and its lowering in `scene::parts::material`.
 
 use crate::math::{cosine_hemisphere_pdf, luminance, sample_cosine_hemisphere, Rgb};
 use crate::texture::Texture;
@@ -133,10 +145,7 @@ fn reflect_probability(r: Rgb, t: Rgb) -> f32 {
 #[derive(Clone, Debug)]
 pub enum Material {
     /// `coverage` < 1: the rest passes straight through.
-    Diffuse {
-        albedo: Texture,
-        coverage: f32,
-    },
+    Diffuse { albedo: Texture, coverage: f32 },
     DiffuseTransmitter {
         reflectance: Texture,
         transmittance: Texture,
@@ -265,5 +274,41 @@ mod tests {
         };
         assert_eq!(t.f(Vec3::Z, Vec3::Z), Rgb::ZERO);
         assert!(t.f(Vec3::Z, -Vec3::Z).x > 0.0);
+    }
+
+    #[test]
+    fn chi_square_of_samplers() {
+        use crate::chi2::{chi2_test, random_pair};
+        let bsdfs = [
+            (
+                "diffuse",
+                Bsdf::Diffuse {
+                    albedo: Rgb::splat(0.7),
+                },
+            ),
+            (
+                "transmitter",
+                Bsdf::DiffuseTransmitter {
+                    r: Rgb::splat(0.2),
+                    t: Rgb::new(0.7, 0.6, 0.5),
+                },
+            ),
+        ];
+        for (name, b) in bsdfs {
+            for wo in [
+                Vec3::new(0.3, -0.2, 0.9).normalize(),
+                Vec3::new(0.1, 0.5, -0.4).normalize(),
+            ] {
+                chi2_test(
+                    name,
+                    200_000,
+                    |i| {
+                        b.sample(wo, random_pair(i, 0)[0], random_pair(i, 1))
+                            .map(|s| s.wi)
+                    },
+                    |wi| b.pdf(wo, wi),
+                );
+            }
+        }
     }
 }

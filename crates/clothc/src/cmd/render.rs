@@ -133,6 +133,33 @@ mod tests {
     }
 
     #[test]
+    fn renders_a_small_scene_and_reports_bad_ones() {
+        let dir = tempfile::tempdir().unwrap();
+        let scene = dir.path().join("tiny.ron");
+        std::fs::write(
+            &scene,
+            r#"Scene(
+                camera: (from: (0, 0, 3), to: (0, 0, 0), fov: 40, fov_axis: X),
+                film: (width: 64, height: 64, spp: 64, variance: true),
+                materials: { "m": Diffuse(albedo: Rgb(0.5, 0.5, 0.5)) },
+                shapes: [ (shape: Sphere(radius: 1), material: "m") ],
+                lights: [ Constant(radiance: (1, 1, 1)) ],
+            )"#,
+        )
+        .unwrap();
+        let mut a = args(Some(dir.path().join("o/tiny.exr").to_str().unwrap()));
+        a.scene = scene.clone();
+        (a.width, a.height, a.spp, a.threads) = (Some(6), Some(4), Some(2), 1);
+        run(a).unwrap();
+        assert!(dir.path().join("o/tiny.exr").is_file() && dir.path().join("o/tiny.png").is_file());
+        std::fs::write(&scene, "Scene(camera: ()").unwrap();
+        let mut a = args(None);
+        a.scene = scene;
+        let e = run(a).unwrap_err().to_string();
+        assert!(e.starts_with("error: ") && e.contains("tiny.ron:1:"), "{e}");
+    }
+
+    #[test]
     fn output_paths_follow_the_scene_name_or_out() {
         assert_eq!(
             output_paths(&args(None)),

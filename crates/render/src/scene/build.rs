@@ -12,7 +12,7 @@ use crate::light::{AreaLight, EnvMap, Light, SphereLight};
 use crate::material::Material;
 use crate::math::Rgb;
 use crate::texture::{RgbImage, Texture};
-use glam::{Mat3, Mat4};
+use glam::{Mat3, Mat4, Vec3};
 use std::collections::HashMap;
 use std::path::Path;
 
@@ -228,9 +228,15 @@ pub(super) fn build(desc: &SceneDesc, file: &Path) -> Result<Scene> {
                 }
                 let m = transform(&ctx, &f("transform"), t)?;
                 let rot = Mat3::from_mat4(m);
-                let ortho = (rot.transpose() * rot - Mat3::IDENTITY).to_cols_array().iter().all(|v| v.abs() < 1e-4);
+                let ortho = (rot.transpose() * rot - Mat3::IDENTITY)
+                    .to_cols_array()
+                    .iter()
+                    .all(|v| v.abs() < 1e-4);
                 if !ortho || rot.determinant() < 0.0 {
-                    return Err(ctx.invalid(f("transform"), "an environment map transform must be a rotation"));
+                    return Err(ctx.invalid(
+                        f("transform"),
+                        "an environment map transform must be a rotation",
+                    ));
                 }
                 Light::EnvMap(Box::new(EnvMap::new(img, *scale, rot)))
             }

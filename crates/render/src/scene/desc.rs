@@ -15,7 +15,7 @@ pub struct SceneDesc {
     pub film: FilmDesc,
     #[serde(default)]
     pub integrator: IntegratorDesc,
-    #[serde(default)]
+    #[serde(default, deserialize_with = "unique_names")]
     pub materials: BTreeMap<String, MaterialDesc>,
     #[serde(default)]
     pub shapes: Vec<ShapeDesc>,
@@ -51,6 +51,36 @@ pub struct CameraDesc {
     /// Distance of the plane in focus; defaults to `|to - from|`.
     #[serde(default)]
     pub focus_distance: Option<f32>,
+}
+
+/// A map that rejects a name defined twice (a plain map would keep the last silently).
+fn unique_names<'de, D>(d: D) -> Result<BTreeMap<String, MaterialDesc>, D::Error>
+where
+    D: serde::Deserializer<'de>,
+{
+    struct V;
+    impl<'de> serde::de::Visitor<'de> for V {
+        type Value = BTreeMap<String, MaterialDesc>;
+        fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+            f.write_str("a map of material names to materials")
+        }
+        fn visit_map<A: serde::de::MapAccess<'de>>(
+            self,
+            mut m: A,
+        ) -> Result<Self::Value, A::Error> {
+            let mut out = BTreeMap::new();
+            while let Some((k, v)) = m.next_entry::<String, MaterialDesc>()? {
+                if out.contains_key(&k) {
+                    return Err(serde::de::Error::custom(format!(
+                        "material {k:?} is defined twice"
+                    )));
+                }
+                out.insert(k, v);
+            }
+            Ok(out)
+        }
+    }
+    d.deserialize_map(V)
 }
 
 fn default_up() -> V3 {

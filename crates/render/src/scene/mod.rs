@@ -8,7 +8,9 @@
 //!   runs from `z = 0` to `z = height`. A floor is therefore a rectangle with
 //!   `transform: [RotateX(-90)]`. The **front** side of a surface is the one its
 //!   normal faces (outwards for closed shapes; the OBJ winding for meshes).
-//!   Materials see which side a ray arrived from.
+//!   Materials see which side a ray arrived from. Spheres (shapes and lights)
+//!   are intersected analytically; the other shapes are tessellated (curved
+//!   ones with `segments`, default 64, and analytic normals and tangents).
 //! - **Transforms** are lists applied first to last to the object
 //!   (`[Scale((2,2,2)), Translate((0,1,0))]` scales, then moves). Angles are in
 //!   degrees. Instancing is by repetition: the same OBJ path is read once and
@@ -30,7 +32,13 @@
 //! - **Integrator**: `max_depth` is the maximum number of scattering events
 //!   (pbrt-v4's `maxdepth`; 0 shows only emitters, 1 is direct lighting;
 //!   Mitsuba 3's `max_depth` counts one more). Russian roulette starts after
-//!   `rr_depth` events.
+//!   `rr_depth` events. Next-event estimation picks one light uniformly (as
+//!   Mitsuba 3 does by default). Crossing a pass-through surface (`Null`, or
+//!   the uncovered part of a `coverage < 1` material) is not a scattering event.
+//! - **Materials**: albedos are linear RGB in `[0, 1]` and `reflectance +
+//!   transmittance ≤ 1`; `coverage` (default 1) is the fraction of the surface
+//!   that scatters, the rest is a straight-through (delta) lobe. Image
+//!   textures repeat, `v = 0` is the image's bottom row, PNGs are sRGB.
 //! - **Film**: box reconstruction filter (see [`crate::film`]); `exposure`
 //!   affects only the PNG preview; `variance: true` adds variance and sample
 //!   count channels to the EXR.

@@ -26,7 +26,12 @@ impl Ctx<'_> {
         }
     }
 
-    pub(super) fn asset(&self, field: impl Into<String>, path: &Path, msg: impl Into<String>) -> Error {
+    pub(super) fn asset(
+        &self,
+        field: impl Into<String>,
+        path: &Path,
+        msg: impl Into<String>,
+    ) -> Error {
         Error::Asset {
             file: self.file.to_owned(),
             field: field.into(),
@@ -188,7 +193,10 @@ pub(super) fn check_coverage(ctx: &Ctx, field: &str, c: f32) -> Result<f32> {
     if (0.0..=1.0).contains(&c) {
         Ok(c)
     } else {
-        Err(ctx.invalid(format!("{field}.coverage"), format!("expected 0..=1, got {c}")))
+        Err(ctx.invalid(
+            format!("{field}.coverage"),
+            format!("expected 0..=1, got {c}"),
+        ))
     }
 }
 
@@ -300,4 +308,3 @@ pub(super) fn triangles(m: &Mesh) -> Vec<[Vec3; 3]> {
         .map(|t| t.map(|i| m.positions[i as usize]))
         .collect()
 }
-

@@ -64,6 +64,17 @@ fn unknown_material_lists_known_ones() {
 }
 
 #[test]
+fn duplicate_material_names_are_an_error() {
+    let bad = MINIMAL.replace(
+        "materials: { \"white\": Diffuse(albedo: Rgb(0.5, 0.5, 0.5)) },",
+        "materials: {\n \"white\": Diffuse(albedo: Rgb(0.5, 0.5, 0.5)),\n \"white\": Null },",
+    );
+    let e = err(&bad);
+    assert!(e.starts_with("scenes/t.ron:6:"), "{e}");
+    assert!(e.contains("material \"white\" is defined twice"), "{e}");
+}
+
+#[test]
 fn unknown_material_kind_is_an_error() {
     let bad = MINIMAL.replace("Diffuse(albedo", "Glossy(albedo");
     let e = err(&bad);
@@ -141,7 +152,10 @@ fn energy_gaining_albedo_is_rejected() {
 #[test]
 fn coverage_out_of_range_is_rejected() {
     let e = err(&MINIMAL.replace("Rgb(0.5, 0.5, 0.5))", "Rgb(0.5, 0.5, 0.5), coverage: 1.5)"));
-    assert_eq!(e, "scenes/t.ron: materials[\"white\"].coverage: expected 0..=1, got 1.5");
+    assert_eq!(
+        e,
+        "scenes/t.ron: materials[\"white\"].coverage: expected 0..=1, got 1.5"
+    );
 }
 
 #[test]
@@ -175,4 +189,29 @@ fn transforms_compose_first_to_last() {
         .intersect(Vec3::new(0.3, 5.0, 0.2), -Vec3::Y, f32::INFINITY)
         .unwrap();
     assert!((h.t - 4.0).abs() < 1e-5 && h.ng.y > 0.999);
+}
+
+#[test]
+fn envmap_transform_must_be_a_rotation() {
+    let dir = tempfile::tempdir().unwrap();
+    image::Rgb32FImage::from_pixel(4, 2, image::Rgb([1.0, 1.0, 1.0]))
+        .save(dir.path().join("env.exr"))
+        .unwrap();
+    let text = MINIMAL.replace(
+        "Point(position: (0, 3, 0), intensity: (1, 1, 1))",
+        "EnvMap(path: \"env.exr\", transform: [Scale((2, 1, 1))])",
+    );
+    let e = Scene::from_str(&text, &dir.path().join("t.ron"))
+        .err()
+        .unwrap()
+        .to_string();
+    assert!(
+        e.ends_with("lights[0].transform: an environment map transform must be a rotation"),
+        "{e}"
+    );
+    let ok = MINIMAL.replace(
+        "Point(position: (0, 3, 0), intensity: (1, 1, 1))",
+        "EnvMap(path: \"env.exr\", transform: [RotateY(30), RotateX(10)])",
+    );
+    assert!(Scene::from_str(&ok, &dir.path().join("t.ron")).is_ok());
 }
