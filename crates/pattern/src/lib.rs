@@ -29,7 +29,7 @@ use clothc_bundle::{AppearanceRecord, SourceFile, YarnRecord};
 
 pub use error::{Diagnostic, PatternError};
 pub use fabric::Fabric;
-pub use raster::{rasterise, RasterSettings};
+pub use raster::{memory_estimate, rasterise, RasterSettings};
 pub use spec::{OutputSpec, PatternSpec, WovenSpec};
 
 /// A pattern read from disk, with the text of every file it was made from.

@@ -114,6 +114,14 @@ struct Hit {
     t: f64,
 }
 
+/// Bytes of memory a rasterisation at `resolution` needs at its peak: the per-row results of
+/// both sides while they are gathered, plus the finished maps of both sides.
+pub fn memory_estimate(resolution: u32) -> u64 {
+    let texels = resolution as u64 * resolution as u64;
+    let per_texel_maps = (3 * 4 + 3 * 4 + 4 + 4 + 4 + 4 + 5 * 3 * 4) as u64;
+    texels * 2 * (std::mem::size_of::<Texel>() as u64 + per_texel_maps)
+}
+
 /// Rasterises a fabric. `progress` is called with the number of texel rows finished since the
 /// last call; it may be called from several threads.
 pub fn rasterise(

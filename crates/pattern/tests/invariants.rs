@@ -494,3 +494,12 @@ fn ply_boundaries_cross_the_yarn_at_the_ply_twist_angle() {
         );
     }
 }
+
+#[test]
+fn memory_estimate_scales_with_texels() {
+    let small = clothc_pattern::memory_estimate(1024);
+    assert!(small < 1 << 30, "1024² needs {small} bytes");
+    assert_eq!(clothc_pattern::memory_estimate(2048), 4 * small);
+    // The largest allowed resolution does not fit a 24 GiB machine: compile refuses it up front.
+    assert!(clothc_pattern::memory_estimate(16384) > 24 << 30);
+}

@@ -66,6 +66,7 @@ pub fn run(a: Args) -> Result<(), CliError> {
         }
     }
     let fabric = loaded.lower().map_err(|e| CliError(e.to_string()))?;
+    check_memory(resolution)?;
 
     let pb = ProgressBar::with_draw_target(Some(resolution as u64), ProgressDrawTarget::hidden());
     pb.set_style(
@@ -138,4 +139,27 @@ fn write_preview(preview: bool, bundle: &std::path::Path) -> Result<(), CliError
         output: None,
         cell: 256,
     })
+}
+
+/// Refuses a resolution whose maps cannot fit in this machine's available memory, before
+/// spending minutes on it (Linux: `MemAvailable` in /proc/meminfo; elsewhere no check).
+fn check_memory(resolution: u32) -> Result<(), CliError> {
+    let need = clothc_pattern::memory_estimate(resolution);
+    let Some(avail) = std::fs::read_to_string("/proc/meminfo").ok().and_then(|m| {
+        m.lines()
+            .find(|l| l.starts_with("MemAvailable:"))
+            .and_then(|l| l.split_whitespace().nth(1)?.parse::<u64>().ok())
+            .map(|kb| kb * 1024)
+    }) else {
+        return Ok(());
+    };
+    if need > avail {
+        let gb = |b: u64| b as f64 / (1u64 << 30) as f64;
+        return Err(CliError(format!(
+            "resolution {resolution}: a {resolution}×{resolution} compile needs about {:.1} GiB of memory, but {:.1} GiB are available; use a lower resolution",
+            gb(need),
+            gb(avail)
+        )));
+    }
+    Ok(())
 }
