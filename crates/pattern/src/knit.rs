@@ -30,7 +30,9 @@
 //! Cables: a `C4F`/`C4B`/`C6F`/`C6B` in row `r` moves the heads of the loops of row `r − 1`
 //! under it by half the cable's width (the right half to the left, the left half to the right),
 //! shearing those loops smoothly from base to head; the half that crosses in front is lifted by
-//! `0.6 d`, the other pushed back as much. The cable row's own stitches are knit.
+//! `0.6 d`, the other pushed back as much. The crossing loops are drawn out to span two courses
+//! (2 + 2 cables) or three (3 + 3), their heads rising past the cable row, as the tension of a
+//! real cross pulls them; the cable row's own stitches are knit and cover those heads.
 
 use glam::{DVec2, DVec3};
 
@@ -349,6 +351,8 @@ pub fn lower_knit(spec: &KnitSpec, src: &Source) -> Result<Fabric, PatternError>
     // Head displacement (in stitches) and crossing depth per loop, from the cables above.
     let mut shift = vec![vec![0.0f64; cols]; rows];
     let mut lift = vec![vec![0.0f64; cols]; rows];
+    // Extra height of a crossing loop: it spans `half` courses instead of one.
+    let mut stretch = vec![vec![0.0f64; cols]; rows];
     // Which loop of the row above pulls through each head.
     let mut above: Vec<Vec<usize>> = vec![(0..cols).collect(); rows];
     for cab in &chart.cables {
@@ -362,6 +366,7 @@ pub fn lower_knit(spec: &KnitSpec, src: &Source) -> Result<Fabric, PatternError>
                 cab.half as f64
             };
             shift[below][col] = dx;
+            stretch[below][col] = (cab.half - 1) as f64 * c;
             lift[below][col] = if right_half == cab.front {
                 0.6 * d
             } else {
@@ -414,7 +419,7 @@ pub fn lower_knit(spec: &KnitSpec, src: &Source) -> Result<Fabric, PatternError>
                     } else {
                         w - shape.x(tl)
                     };
-                    let yy = shape.y(tl);
+                    let yy = shape.y(tl) * (1.0 + stretch[r][k] / (c + 2.0 * shape.e));
                     let blend = 0.5 * (1.0 - (std::f64::consts::TAU * tl).cos());
                     let z_end = if tl <= 0.5 { z_base } else { z_head };
                     let rise = 0.5 * (1.0 - (std::f64::consts::PI * tl).cos());

@@ -183,6 +183,16 @@ fn cables_move_the_loops_below_by_half_their_width() {
             moved.x - still.x
         );
     }
+    // The crossing loops span two courses: their heads rise one course higher.
+    let c = f.tile.y / f.yarns.len() as f64;
+    for k in 0..8 {
+        let dy = head(&f, 0, k).y - head(&plain, 0, k).y;
+        let expect = if (2..6).contains(&k) { c } else { 0.0 };
+        assert!(
+            (dy - expect).abs() < 1e-9,
+            "loop {k}: head raised by {dy} mm, expected {expect}"
+        );
+    }
     // C4F: the right half (moving left) crosses in front.
     assert!(head(&f, 0, 4).z > head(&f, 0, 2).z);
     let (b, _) = compile_text(
