@@ -79,6 +79,26 @@ fn three_ply_knit_shows_three_plies_at_the_stated_twist() {
         }
     }
     assert_eq!(seen, [true; 3]);
+    // Per yarn, too: every course of a multi-row chart shows its three plies on the front.
+    let (fr, mr) = compile_text(
+        "Knit(chart: Garter, yarn: (plies: 3, ply_twist: 15.0))",
+        128,
+    );
+    for y in 0..fr.yarns.len() as u32 {
+        let mut seen = [false; 3];
+        for (&id, &p) in mr
+            .front
+            .id
+            .iter()
+            .zip(&mr.front.ply)
+            .chain(mr.back.id.iter().zip(&mr.back.ply))
+        {
+            if id == y + 1 {
+                seen[p as usize] = true;
+            }
+        }
+        assert_eq!(seen, [true; 3], "course {y} shows all three plies");
+    }
     let eff = f.yarns[0].effective_ply_twist.to_degrees();
     assert!(
         (eff - 15.0).abs() < 1.5,
