@@ -365,3 +365,88 @@ fn an_interrupted_compile_leaves_no_bundle_a_later_run_would_trust() {
         .collect();
     assert!(left.is_empty(), "temporary directories left: {left:?}");
 }
+
+#[test]
+fn non_ascii_text_and_existing_outputs_are_handled() {
+    let t = tempfile::tempdir().unwrap();
+    let p = pattern(
+        t.path(),
+        "Woven(\n  name: \"Über-Köper ü\",\n  warp: (width: 0.6),\n)",
+    );
+    let e = fails(t.path(), &["compile", p]);
+    assert!(
+        e.contains("p.ron:3:") && e.contains("wider than its spacing allows"),
+        "{e}"
+    );
+    // -o naming an ordinary directory (or file) is refused and its content kept.
+    std::fs::create_dir_all(t.path().join("mine/sub")).unwrap();
+    std::fs::write(t.path().join("mine/sub/notes.txt"), "precious").unwrap();
+    let p = pattern(t.path(), "Woven(output: (resolution: 8))");
+    let e = fails(t.path(), &["compile", p, "-o", "mine"]);
+    assert!(
+        e.contains("is not a clothc bundle") && e.contains("refusing to replace"),
+        "{e}"
+    );
+    assert_eq!(
+        std::fs::read_to_string(t.path().join("mine/sub/notes.txt")).unwrap(),
+        "precious"
+    );
+}
+
+#[test]
+fn oversized_or_non_finite_inputs_are_refused_early() {
+    let t = tempfile::tempdir().unwrap();
+    let good = std::fs::read_to_string(repo().join("tests/wif/54235plain.wif")).unwrap();
+    let cases = [
+        (
+            good.replace("[WARP]\nThreads=2", "[WARP]\nThreads=1000000000"),
+            "1000000000 threads are out of range",
+        ),
+        (
+            good.replace("1=0,102,0", "1=nan,102,0"),
+            "colour components must be finite",
+        ),
+        (
+            good.replace("Spacing=0.0185", "Spacing=1e38"),
+            "out of range, a thread's spacing must be at most 100 mm",
+        ),
+        (
+            good.replace("Treadles=2", "Treadles=99999"),
+            "treadles = 99999 is out of range",
+        ),
+    ];
+    for (text, msg) in cases {
+        std::fs::write(t.path().join("d.wif"), text).unwrap();
+        let e = fails(t.path(), &["compile", "d.wif"]);
+        assert!(e.contains("d.wif:") && e.contains(msg), "{msg}: {e}");
+    }
+    let p = pattern(t.path(), "Woven(warp: (spacing: Pitch(1e6)))");
+    let e = fails(t.path(), &["compile", p]);
+    assert!(e.contains("pitch of 1000000 mm: out of range"), "{e}");
+    let p = pattern(
+        t.path(),
+        "Woven(yarns: {\"a\": (spacing: PerCm(1e-45))}, warp_sequence: [\"a\"])",
+    );
+    let e = fails(t.path(), &["compile", p]);
+    assert!(
+        e.contains("yarns.a.spacing") && e.contains("pitch of inf mm"),
+        "{e}"
+    );
+    let seq: Vec<String> = (0..2048)
+        .map(|k| format!("\"{}\"", if k % 2 == 0 { "warp" } else { "b" }))
+        .collect();
+    let src = format!(
+        "Woven(yarns: {{\"b\": (color: (1.0, 0.0, 0.0))}}, warp_sequence: [{0}], weft_sequence: [{1}])",
+        seq.join(","),
+        seq.join(",").replace("warp", "weft")
+    );
+    let p = pattern(t.path(), &src);
+    let e = fails(t.path(), &["compile", p]);
+    assert!(e.contains("crossings are allowed"), "{e}");
+    let p = pattern(t.path(), "Knit(\n  yarn: (compression: 0.0001),\n)");
+    let e = fails(t.path(), &["compile", p]);
+    assert!(
+        e.contains("too wide for") && e.contains("yarn.compression"),
+        "{e}"
+    );
+}

@@ -103,13 +103,20 @@ fn compiled_maps_match_the_goldens() {
                     }
                     continue;
                 }
+                let tol = tolerance(q);
                 for (c, (x, y)) in ca.iter().zip(&cb).enumerate() {
                     let worst = x
                         .iter()
                         .zip(y)
                         .map(|(p, q)| (p - q).abs())
                         .fold(0.0f32, f32::max);
-                    if worst > tolerance(q) {
+                    // `!(d <= tol)` also fails on NaN, which `max` would skip.
+                    let bad = x
+                        .iter()
+                        .zip(y)
+                        .filter(|(p, q)| !((*p - *q).abs() <= tol))
+                        .count();
+                    if bad > 0 || worst > tolerance(q) {
                         failures.push(format!(
                             "{name} {side}.{q}[{c}]: max difference {worst} > {}",
                             tolerance(q)

@@ -117,6 +117,16 @@ pub fn write_dir_atomically(
         .ok_or_else(|| BundleError::invalid(dest, "the output path has no file name"))?
         .to_string_lossy()
         .to_string();
+    if dest.exists() && !is_replaceable_bundle(dest) {
+        return Err(BundleError::invalid(
+            dest,
+            if dest.is_dir() {
+                "exists and is not a clothc bundle (no readable manifest.ron); refusing to replace it: choose another output path or remove it"
+            } else {
+                "exists and is a file, not a bundle directory; refusing to replace it: choose another output path or remove it"
+            },
+        ));
+    }
     remove_stale_siblings(parent, &name);
     let tmp = parent.join(format!(".{name}.tmp-{}", std::process::id()));
     if tmp.exists() {
@@ -143,6 +153,15 @@ pub fn write_dir_atomically(
         let _ = fs::remove_dir_all(&old);
     }
     Ok(())
+}
+
+/// Only a directory holding a clothc manifest (of any stage or version) may be replaced: a
+/// mistyped `-o` must never delete a user's directory.
+fn is_replaceable_bundle(dest: &Path) -> bool {
+    dest.is_dir()
+        && fs::read_to_string(dest.join("manifest.ron"))
+            .ok()
+            .is_some_and(|t| ron::from_str::<manifest::Header>(&t).is_ok())
 }
 
 /// Removes `.NAME.tmp-PID` and `.NAME.old-PID` directories left by interrupted writes whose

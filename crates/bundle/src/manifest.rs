@@ -51,7 +51,7 @@ pub struct AppearanceRecord {
 #[serde(deny_unknown_fields)]
 pub struct YarnRecord {
     pub id: u32,
-    /// `warp` or `weft` (knits add `knit`).
+    /// `warp` or `weft` for woven tiles, `course` (one row of loops) for knits.
     pub kind: String,
     /// Thread index within its set.
     pub thread: usize,
@@ -89,7 +89,8 @@ pub struct Manifest {
     pub supersampling: u32,
     /// Physical tile size in mm (x = u, y = v).
     pub tile_mm: [f32; 2],
-    /// Interlacement rows of a woven tile, top row first, `X` = warp up.
+    /// Top row first: a woven tile's interlacement (`X` = warp up), or a knit tile's stitches
+    /// as seen on the front (`K`, `P`).
     pub interlacement: Vec<String>,
     pub yarns: Vec<YarnRecord>,
     pub parts: Vec<PartRecord>,

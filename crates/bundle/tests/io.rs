@@ -236,3 +236,34 @@ fn leftovers_of_interrupted_writes_are_cleaned_up() {
     assert!(!stale.exists(), "stale temporary directory removed");
     assert!(read_map_bundle(&d).is_ok());
 }
+
+#[test]
+fn an_ordinary_directory_or_file_is_never_replaced() {
+    let t = tempfile::tempdir().unwrap();
+    let d = t.path().join("notes");
+    fs::create_dir_all(d.join("sub")).unwrap();
+    fs::write(d.join("sub/precious.txt"), "keep me").unwrap();
+    let e = write_map_bundle(&d, &manifest(4), &maps(4))
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("is not a clothc bundle") && e.contains("refusing to replace"),
+        "{e}"
+    );
+    assert_eq!(
+        fs::read_to_string(d.join("sub/precious.txt")).unwrap(),
+        "keep me"
+    );
+    let f = t.path().join("file.bundle");
+    fs::write(&f, "x").unwrap();
+    let e = write_map_bundle(&f, &manifest(4), &maps(4))
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("is a file"), "{e}");
+    assert_eq!(fs::read_to_string(&f).unwrap(), "x");
+    let names: Vec<_> = fs::read_dir(t.path())
+        .unwrap()
+        .map(|e| e.unwrap().file_name())
+        .collect();
+    assert_eq!(names.len(), 2, "nothing else was created: {names:?}");
+}

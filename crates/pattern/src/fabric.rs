@@ -106,7 +106,8 @@ pub struct Fabric {
     /// Tile size in mm.
     pub tile: DVec2,
     pub yarns: Vec<YarnCurve>,
-    /// The interlacement rows (top first) for the manifest, when the pattern is woven.
+    /// For the manifest, top row first: a woven tile's interlacement (`X` = warp up), or a knit
+    /// tile's stitches as seen on the front (`K`, `P`; cables show as their knit stitches).
     pub interlacement_rows: Vec<String>,
 }
 
@@ -147,11 +148,16 @@ impl Fabric {
                 yarns.push(yc);
             }
         }
+        // Rows are listed top first: the tile's rows repeat down the list, each row along itself.
+        let mut rows = Vec::with_capacity(self.interlacement_rows.len() * ny);
+        for _ in 0..ny {
+            rows.extend(self.interlacement_rows.iter().map(|r| r.repeat(nx)));
+        }
         Fabric {
             name: self.name.clone(),
             tile,
             yarns,
-            interlacement_rows: self.interlacement_rows.clone(),
+            interlacement_rows: rows,
         }
     }
 

@@ -41,6 +41,9 @@ use crate::fabric::{Fabric, PlyStructure, YarnCurve, YarnKind};
 use crate::spec_knit::KnitSpec;
 use crate::woven::Source;
 
+/// The most stitches a tile may hold.
+const MAX_STITCHES: usize = 1 << 14;
+
 /// Points per half loop of a course's centreline.
 const POINTS_PER_HALF_LOOP: usize = 20;
 
@@ -311,22 +314,25 @@ pub fn lower_knit(spec: &KnitSpec, src: &Source) -> Result<Fabric, PatternError>
     let chart =
         parse_chart(&spec.chart.rows()).map_err(|m| diag(&["chart"], format!("chart: {m}")))?;
     let colorwork = match &spec.colorwork {
-        Some(cw) => {
-            Some(parse_colorwork(cw).map_err(|m| diag(&["colorwork"], format!("colorwork: {m}")))?)
-        }
+        Some(cw) => Some(parse_colorwork(cw).map_err(|m| diag(&["colorwork"], m))?),
         None => None,
     };
-    let chart = match &colorwork {
-        Some(cw) => {
-            let rows = crate::weave::lcm(chart.stitches.len(), cw.len());
-            let cols = crate::weave::lcm(chart.stitches[0].len(), cw[0].len());
-            if rows * cols > 1 << 16 {
-                return Err(diag(&["colorwork"], format!("the chart and the colourwork repeat together only over {cols} × {rows} stitches; at most 65536 are allowed")));
-            }
-            chart.tiled(rows, cols)
-        }
-        None => chart,
-    };
+    // The tile covers the chart, the colourwork and the row stripes together.
+    let (mut rows, mut cols) = (chart.stitches.len(), chart.stitches[0].len());
+    if let Some(cw) = &colorwork {
+        rows = crate::weave::lcm(rows, cw.len());
+        cols = crate::weave::lcm(cols, cw[0].len());
+    }
+    if !spec.row_colors.is_empty() {
+        rows = crate::weave::lcm(rows, spec.row_colors.len());
+    }
+    if rows.saturating_mul(cols) > MAX_STITCHES {
+        return Err(diag(
+            &["chart"],
+            format!("the chart, colourwork and row colours repeat together only over {cols} × {rows} stitches; at most {MAX_STITCHES} are allowed"),
+        ));
+    }
+    let chart = chart.tiled(rows, cols);
     let (w, c) = spec.gauge.loop_mm();
     let (w, c) = (w as f64, c as f64);
     let y = &spec.yarn;
@@ -389,6 +395,16 @@ pub fn lower_knit(spec: &KnitSpec, src: &Source) -> Result<Fabric, PatternError>
         fiber_direction: y.fiber_direction,
     };
     let width = d / (y.compression as f64).sqrt();
+    if width > 0.5 * w {
+        return Err(diag(
+            &["yarn", "compression"],
+            format!(
+                "a {d_shown} mm yarn flattened to compression {} is {width:.2} mm wide, too wide for {w:.2} mm loops: at most half the loop width ({:.2} mm) fits; raise the compression, thin the yarn or loosen the gauge",
+                y.compression,
+                0.5 * w
+            ),
+        ));
+    }
     let thick = d * (y.compression as f64).sqrt();
     let mut yarns = Vec::with_capacity(rows);
     for r in 0..rows {

@@ -98,27 +98,36 @@ pub fn locate_field(src: &str, path: &[&str]) -> Option<(usize, usize)> {
     }
     let at = found?;
     let line = src[..at].matches('\n').count() + 1;
-    let col = at - src[..at].rfind('\n').map_or(0, |i| i + 1) + 1;
+    let line_start = src[..at].rfind('\n').map_or(0, |i| i + 1);
+    let col = src[line_start..at].chars().count() + 1;
     Some((line, col))
 }
 
 /// Finds `key` followed by optional white space and `:` at an identifier boundary, outside
 /// comments.
 fn find_key(s: &str, key: &str) -> Option<(usize, usize)> {
+    // Bytes, not chars: the text may hold any UTF-8, and ASCII keys never match inside a
+    // multi-byte character.
     let bytes = s.as_bytes();
+    let k = key.as_bytes();
     let mut i = 0;
     while i < bytes.len() {
-        if s[i..].starts_with("//") {
-            i += s[i..].find('\n').unwrap_or(s.len() - i);
+        if bytes[i..].starts_with(b"//") {
+            i += bytes[i..]
+                .iter()
+                .position(|&b| b == b'\n')
+                .unwrap_or(bytes.len() - i);
             continue;
         }
-        if s[i..].starts_with(key) {
+        if bytes[i..].starts_with(k) {
             let before_ok = i == 0 || !is_ident(bytes[i - 1]);
-            let rest = &s[i + key.len()..];
-            let after = rest.trim_start();
-            let after_ok = rest.bytes().next().is_none_or(|b| !is_ident(b));
-            if before_ok && after_ok && after.starts_with(':') {
-                return Some((i, key.len()));
+            let rest = &bytes[i + k.len()..];
+            let after_ok = rest.first().is_none_or(|&b| !is_ident(b));
+            // Map keys are quoted strings: `"name": …`.
+            let rest = rest.strip_prefix(b"\"").unwrap_or(rest);
+            let colon = rest.iter().find(|b| !b.is_ascii_whitespace()) == Some(&b':');
+            if before_ok && after_ok && colon {
+                return Some((i, k.len()));
             }
         }
         i += 1;
@@ -178,5 +187,7 @@ mod tests {
         assert_eq!(locate_field(src, &["weft", "width"]), Some((4, 5)));
         assert_eq!(locate_field(src, &["warp", "width"]), Some((2, 10)));
         assert_eq!(locate_field(src, &["nope"]), None);
+        let utf = "Woven(name: \"Über – ü\", // ünïcode\n  warp: (width: 1.0))";
+        assert_eq!(locate_field(utf, &["warp", "width"]), Some((2, 10)));
     }
 }

@@ -394,9 +394,12 @@ fn local(s: &Segment, q: DVec2) -> Option<(f64, f64, f64, f64)> {
     let c = s.a2 + s.dir2 * (t * s.len2);
     let l = q - c;
     let r2 = l.length_squared() / (s.half_width * s.half_width);
-    if r2 >= 1.0 {
+    // The outline is closed (with a rounding margin), so abutting yarns leave no seam between
+    // them for a sample to fall through.
+    if r2 > 1.0 + 1e-9 {
         return None;
     }
+    let r2 = r2.min(1.0);
     let x = (l.dot(s.perp2) / s.half_width).clamp(-1.0, 1.0);
     let e = (1.0 - r2).sqrt();
     let zc = s.a.z + t * (s.b.z - s.a.z);
@@ -544,14 +547,14 @@ fn build_grid(tile: DVec2, segs: &[Segment]) -> Grid {
             (p0.y / cell.y).floor() as i64,
             (p1.y / cell.y).floor() as i64,
         );
-        let mut seen = Vec::new();
+        // A footprint wider than the tile covers every cell once: clamp the ranges so that each
+        // cell is visited at most once, whatever the footprint's size.
+        let i1 = i1.min(i0 + nx as i64 - 1);
+        let j1 = j1.min(j0 + ny as i64 - 1);
         for j in j0..=j1 {
             for i in i0..=i1 {
                 let c = (j.rem_euclid(ny as i64) as usize) * nx + i.rem_euclid(nx as i64) as usize;
-                if !seen.contains(&c) {
-                    seen.push(c);
-                    cells[c].push(k as u32);
-                }
+                cells[c].push(k as u32);
             }
         }
     }

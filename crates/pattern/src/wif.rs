@@ -50,6 +50,9 @@ use std::collections::BTreeMap;
 use crate::error::Diagnostic;
 use crate::weave::Interlacement;
 
+/// The most threads per set, shafts or treadles a draft may have.
+pub const MAX_WIF_COUNT: usize = 4096;
+
 /// The threads of one set (warp or weft) as the draft gives them.
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct WifThreads {
@@ -237,6 +240,19 @@ pub fn parse_wif(src: &str, file: &str) -> Result<WifDraft, Diagnostic> {
         .number("WEAVING", "SHAFTS")?
         .ok_or_else(|| r.err("WEAVING", weaving.line, "`Shafts` is missing".into()))?;
     let treadles: usize = r.number("WEAVING", "TREADLES")?.unwrap_or(0);
+    for (key, n) in [("SHAFTS", shafts), ("TREADLES", treadles)] {
+        if n > MAX_WIF_COUNT {
+            let line = r.value("WEAVING", key).map_or(weaving.line, |v| v.0);
+            return Err(r.err(
+                "WEAVING",
+                line,
+                format!(
+                    "{} = {n} is out of range: at most {MAX_WIF_COUNT} are supported",
+                    key.to_ascii_lowercase()
+                ),
+            ));
+        }
+    }
     let rising_shed = match r.value("WEAVING", "RISING SHED") {
         None => true,
         Some((line, v)) => parse_bool(v).ok_or_else(|| {
@@ -253,7 +269,7 @@ pub fn parse_wif(src: &str, file: &str) -> Result<WifDraft, Diagnostic> {
         Some((line, v)) => {
             let parts: Vec<f32> = v.split(',').filter_map(|t| t.trim().parse().ok()).collect();
             match parts[..] {
-                [lo, hi] if hi > lo => (lo, hi),
+                [lo, hi] if hi > lo && lo.is_finite() && hi.is_finite() => (lo, hi),
                 _ => {
                     return Err(r.err(
                         "COLOR PALETTE",
@@ -272,6 +288,13 @@ pub fn parse_wif(src: &str, file: &str) -> Result<WifDraft, Diagnostic> {
                 "COLOR TABLE",
                 line,
                 format!("{idx}={v}: expected three numbers `r,g,b`"),
+            ));
+        }
+        if c.iter().any(|x| !x.is_finite()) {
+            return Err(r.err(
+                "COLOR TABLE",
+                line,
+                format!("{idx}={v}: colour components must be finite numbers"),
             ));
         }
         let (lo, hi) = palette_range;
@@ -405,15 +428,32 @@ fn read_threads(
     let declared: Option<usize> = r.number(set, "THREADS")?;
     let max_listed = entries.iter().map(|e| e.1).max().unwrap_or(0);
     let count = declared.unwrap_or(max_listed);
+    if count > MAX_WIF_COUNT || max_listed > MAX_WIF_COUNT {
+        let line = r.value(set, "THREADS").map_or(1, |v| v.0);
+        return Err(r.err(
+            set,
+            line,
+            format!(
+                "{} threads are out of range: a draft may have at most {MAX_WIF_COUNT} per set",
+                count.max(max_listed)
+            ),
+        ));
+    }
     if max_listed > count {
         let line = entries
             .iter()
             .find(|e| e.1 == max_listed)
             .map_or(1, |e| e.0);
+        let sec = if set == "WARP" {
+            "THREADING"
+        } else {
+            "TREADLING or LIFTPLAN"
+        };
         return Err(Diagnostic::new(
             r.file,
             format!("thread {max_listed} is listed, but [{set}] declares Threads={count}"),
         )
+        .field(format!("[{sec}]"))
         .at(r.src, line, 1));
     }
     let scale = match r.value(set, "UNITS") {
@@ -449,19 +489,33 @@ fn read_threads(
         Some((line, v)) => Some(lookup(line, set, v)?),
         None => None,
     };
+    // A length in the draft's units → mm, which must be positive and at most 100 mm.
     let positive = |sec: &str, key: &str, line: usize, v: &str| -> Result<f32, Diagnostic> {
-        v.trim()
+        let x = v
+            .trim()
             .parse::<f32>()
             .ok()
             .filter(|x| x.is_finite() && *x > 0.0)
-            .ok_or_else(|| r.err(sec, line, format!("{key}={v}: expected a positive number")))
+            .ok_or_else(|| r.err(sec, line, format!("{key}={v}: expected a positive number")))?;
+        let mm = x * scale;
+        if !(mm.is_finite() && mm <= 100.0) {
+            return Err(r.err(
+                sec,
+                line,
+                format!(
+                    "{key}={v} is {mm} mm: out of range, a thread's {} must be at most 100 mm",
+                    key.to_ascii_lowercase()
+                ),
+            ));
+        }
+        Ok(mm)
     };
     let default_spacing = match r.value(set, "SPACING") {
-        Some((line, v)) => Some(positive(set, "Spacing", line, v)? * scale),
+        Some((line, v)) => Some(positive(set, "Spacing", line, v)?),
         None => None,
     };
     let default_thickness = match r.value(set, "THICKNESS") {
-        Some((line, v)) => Some(positive(set, "Thickness", line, v)? * scale),
+        Some((line, v)) => Some(positive(set, "Thickness", line, v)?),
         None => None,
     };
     let mut t = WifThreads {
@@ -488,12 +542,11 @@ fn read_threads(
         t.colors[idx - 1] = Some(lookup(line, &format!("{set} COLORS"), v)?);
     }
     for (line, idx, v) in per_thread(format!("{set} SPACING"))? {
-        t.spacing_mm[idx - 1] =
-            Some(positive(&format!("{set} SPACING"), "spacing", line, v)? * scale);
+        t.spacing_mm[idx - 1] = Some(positive(&format!("{set} SPACING"), "spacing", line, v)?);
     }
     for (line, idx, v) in per_thread(format!("{set} THICKNESS"))? {
         t.thickness_mm[idx - 1] =
-            Some(positive(&format!("{set} THICKNESS"), "thickness", line, v)? * scale);
+            Some(positive(&format!("{set} THICKNESS"), "thickness", line, v)?);
     }
     Ok(t)
 }

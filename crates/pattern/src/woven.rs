@@ -22,8 +22,12 @@ use crate::wif::WifDraft;
 
 /// Points per crossing along a centreline.
 const POINTS_PER_CROSSING: usize = 16;
-/// The largest tile, in threads per set.
+/// The largest tile, in threads per set and in crossings (the centrelines' size grows with
+/// crossings × points per crossing).
 const MAX_THREADS: usize = 4096;
+const MAX_CROSSINGS: usize = 1 << 18;
+/// The largest pitch, width, thickness or crimp, in mm.
+const MAX_LENGTH_MM: f64 = 100.0;
 
 /// One thread's resolved yarn.
 #[derive(Debug, Clone)]
@@ -82,20 +86,25 @@ pub fn lower_woven(
         });
     }
 
-    let (warps, picks) = if draft.is_some() {
-        (base.warps(), base.picks())
-    } else {
-        (
-            lcm(base.warps(), warp_seq.len()),
-            lcm(base.picks(), weft_seq.len()),
-        )
-    };
-    if warps > MAX_THREADS || picks > MAX_THREADS {
+    let warps = lcm(base.warps(), warp_seq.len());
+    let picks = lcm(base.picks(), weft_seq.len());
+    if warps > MAX_THREADS || picks > MAX_THREADS || warps * picks > MAX_CROSSINGS {
+        let (field, why) = if draft.is_some() {
+            (
+                "weave",
+                "the draft's threads and the yarn sequences repeat together",
+            )
+        } else {
+            (
+                "warp_sequence",
+                "the weave repeat and the yarn sequences repeat together",
+            )
+        };
         return Err(src
             .diag(
-                &["warp_sequence"],
+                &[field],
                 format!(
-                    "the tile would need {warps} warp threads × {picks} picks (the weave repeat and the yarn sequences repeat together); at most {MAX_THREADS} per set are allowed"
+                    "the tile would need {warps} warp threads × {picks} picks ({why}); at most {MAX_THREADS} per set and {MAX_CROSSINGS} crossings are allowed"
                 ),
             )
             .into());
@@ -112,13 +121,38 @@ pub fn lower_woven(
         apply_draft(&mut weft_threads, &d.weft, &spec.weft);
     }
     for (set, threads) in [("warp", &warp_threads), ("weft", &weft_threads)] {
+        for (k, t) in threads.iter().enumerate() {
+            let lengths = [
+                ("pitch", t.pitch),
+                ("width", t.width),
+                ("thickness", t.thickness),
+                ("crimp", t.crimp.unwrap_or(0.0)),
+            ];
+            if let Some((what, v)) = lengths
+                .iter()
+                .find(|(_, v)| !(v.is_finite() && *v <= MAX_LENGTH_MM && *v >= 0.0))
+            {
+                problems.push(src.diag(
+                    &yarn_path(set, &t.name, if *what == "pitch" { "spacing" } else { what }),
+                    format!(
+                        "{set} thread {} (yarn `{}`) has a {what} of {v} mm: out of range, it must be in (0, {MAX_LENGTH_MM}] mm",
+                        k + 1,
+                        t.name
+                    ),
+                ));
+                break;
+            }
+        }
+        if !problems.is_empty() {
+            continue;
+        }
         if let Some((k, t)) = threads
             .iter()
             .enumerate()
             .find(|(_, t)| t.width > t.pitch * (1.0 + 1e-6))
         {
             problems.push(src.diag(
-                &[set, "width"],
+                &yarn_path(set, &t.name, "width"),
                 format!(
                     "{} mm is wider than its spacing allows: {set} thread {} (yarn `{}`) has a pitch of {} mm, and a yarn may be at most as wide as its pitch",
                     fmt_mm(t.width),
@@ -207,6 +241,16 @@ pub fn lower_woven(
         yarns,
         interlacement_rows: inter.to_rows(),
     })
+}
+
+/// Where a yarn's field is written: `warp.width` for the base yarn, `yarns.NAME.width` for a
+/// named one.
+fn yarn_path<'a>(set: &'a str, name: &'a str, field: &'a str) -> Vec<&'a str> {
+    if name == set {
+        vec![set, field]
+    } else {
+        vec!["yarns", name, field]
+    }
 }
 
 fn fmt_mm(v: f64) -> String {
@@ -378,7 +422,9 @@ fn resolve_sequence(
 }
 
 fn apply_draft(threads: &mut [Thread], d: &crate::wif::WifThreads, y: &YarnSpec) {
-    for (k, t) in threads.iter_mut().enumerate() {
+    for (j, t) in threads.iter_mut().enumerate() {
+        // The tile may hold several repeats of the draft.
+        let k = j % d.count.max(1);
         if let Some(p) = d.spacing_mm.get(k).copied().flatten() {
             t.pitch = p as f64;
         }

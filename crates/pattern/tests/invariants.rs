@@ -450,12 +450,21 @@ fn a_repeated_tile_rasterises_as_the_tile_repeated() {
 
 #[test]
 fn ply_boundaries_cross_the_yarn_at_the_ply_twist_angle() {
+    let s = ply_boundary_shift("S");
+    let z = ply_boundary_shift("Z");
+    // The helix's handedness: S and Z lean the boundaries opposite ways.
+    assert!(s * z < 0.0, "S shift {s}, Z shift {z}");
+}
+
+/// Signed mean shift along the yarn of the ply boundaries between two lines across it.
+fn ply_boundary_shift(direction: &str) -> f64 {
     // Flat weft floats over thinner warps, so the front shows the weft's plies; 2 picks of 7 mm
     // (a length over which 30° is realised to within 1°).
     let src = "Woven(weave: Matrix([\".......\", \".......\"]), \
         warp: (spacing: Pitch(1.0), thickness: 0.2, crimp: 0.0), \
-        weft: (spacing: Pitch(1.0), thickness: 0.6, width: 1.0, crimp: 0.0, plies: 3, ply_twist: 30.0, fiber_twist: 0.0))";
-    let (f, m) = compile_text(src, 256);
+        weft: (spacing: Pitch(1.0), thickness: 0.6, width: 1.0, crimp: 0.0, plies: 3, ply_twist: 30.0, ply_direction: DIR, fiber_twist: 0.0))"
+        .replace("DIR", direction);
+    let (f, m) = compile_text(&src, 256);
     let weft = f.yarns.iter().find(|y| y.kind == YarnKind::Weft).unwrap();
     let alpha = weft.effective_ply_twist;
     assert!(
@@ -485,14 +494,22 @@ fn ply_boundaries_cross_the_yarn_at_the_ply_twist_angle() {
         .collect();
     assert!(b0.len() >= 3 && b0.len() == b1.len(), "{b0:?} vs {b1:?}");
     let expect = 0.2 * a / alpha.tan();
-    for (x0, x1) in b0.iter().zip(&b1) {
-        let mut d = (x1 - x0).abs();
-        d = d.min(f.tile.x - d);
+    let mut signed = 0.0;
+    for x0 in &b0 {
+        // The nearest boundary on the other line, across the tile's wrap.
+        let wrap = |d: f64| d - f.tile.x * (d / f.tile.x).round();
+        let d = b1
+            .iter()
+            .map(|x1| wrap(x1 - x0))
+            .min_by(|a, b| a.abs().total_cmp(&b.abs()))
+            .unwrap();
         assert!(
-            (d - expect).abs() < 2.5 * texel,
-            "boundary shift {d} mm, expected {expect} mm"
+            (d.abs() - expect).abs() < 2.5 * texel,
+            "boundary shift {d} mm, expected ±{expect} mm"
         );
+        signed += d;
     }
+    signed / b0.len() as f64
 }
 
 #[test]
@@ -502,4 +519,24 @@ fn memory_estimate_scales_with_texels() {
     assert_eq!(clothc_pattern::memory_estimate(2048), 4 * small);
     // The largest allowed resolution does not fit a 24 GiB machine: compile refuses it up front.
     assert!(clothc_pattern::memory_estimate(16384) > 24 << 30);
+}
+
+#[test]
+fn dense_weaves_have_no_seams_at_any_sampling() {
+    for (res, ss) in [(33, 1), (31, 9), (64, 1)] {
+        for name in ["plain", "twill-2-1", "basket-2x2"] {
+            let l = load(&root().join(format!("patterns/{name}.ron"))).unwrap();
+            let f = l.lower().unwrap();
+            let s = RasterSettings {
+                resolution: res,
+                supersampling: ss,
+            };
+            let m = rasterise(&f, s, &|_| {});
+            let holes = m.front.coverage.iter().filter(|&&c| c < 1.0).count();
+            assert_eq!(
+                holes, 0,
+                "{name} at {res}² × {ss}: {holes} texels not fully covered"
+            );
+        }
+    }
 }

@@ -278,3 +278,13 @@ fn colourwork_colours_each_stitch() {
         }
     }
 }
+
+#[test]
+fn row_stripes_repeat_with_the_chart() {
+    let src = "Knit(chart: Stockinette, row_colors: [(1.0, 0.0, 0.0), (0.0, 0.0, 1.0)])";
+    let (f, m) = compile_text(src, 64);
+    assert!(f.yarns.len() >= 2);
+    let red = m.front.k_rd.iter().any(|c| c[0] > 0.9 && c[2] < 0.1);
+    let blue = m.front.k_rd.iter().any(|c| c[2] > 0.9 && c[0] < 0.1);
+    assert!(red && blue, "both stripe colours show");
+}

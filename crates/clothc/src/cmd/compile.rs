@@ -13,7 +13,7 @@ use super::CliError;
 
 #[derive(clap::Args, Debug)]
 pub struct Args {
-    /// Pattern file: `.ron` (see docs/patterns.md) or a `.wif` weaving draft.
+    /// Pattern file: `.ron` (Woven(...) or Knit(...), see README's documentation list) or a `.wif` weaving draft.
     pub pattern: PathBuf,
     /// Output bundle directory (default: out/NAME.bundle).
     #[arg(short, long)]
@@ -104,6 +104,12 @@ pub fn run(a: Args) -> Result<(), CliError> {
         yarns: yarn_records(&fabric),
         parts: map_parts(),
     };
+    // Never write (and later trust by its hash) maps the reader would refuse.
+    clothc_bundle::validate_maps(&dest.join("maps.exr"), &maps, manifest.yarns.len()).map_err(|e| {
+        CliError(format!(
+            "the compiled maps failed validation, nothing was written (please report this with the pattern): {e}"
+        ))
+    })?;
     let spinner = ProgressBar::with_draw_target(None, ProgressDrawTarget::hidden());
     if shown.load(Ordering::Relaxed) || resolution >= 1024 {
         spinner.set_draw_target(ProgressDrawTarget::stderr());
