@@ -82,18 +82,10 @@ impl YarnCurve {
     /// turns, otherwise they shift by a constant at the yarn's seam (a relabelling of identical
     /// plies, invisible in every other map).
     pub fn finish(mut self) -> Self {
-        let n = self.plies.count as f64;
         let len = self.length();
         let a = self.half_width;
-        let want = self.plies.twist.tan() / a;
-        let step = std::f64::consts::TAU / n;
-        let steps = if self.plies.twist > 0.0 && self.plies.count > 1 {
-            (want * len / step).round().max(1.0)
-        } else {
-            0.0
-        };
-        self.ply_rate = if len > 0.0 { steps * step / len } else { 0.0 };
-        self.effective_ply_twist = (a * self.ply_rate).atan();
+        self.effective_ply_twist = realised_twist(self.plies.twist, self.plies.count, a, len);
+        self.ply_rate = self.effective_ply_twist.tan() / a;
         self
     }
 }
@@ -173,6 +165,62 @@ impl Fabric {
             self.repeated(1, k)
         } else {
             self.repeated(k, 1)
+        }
+    }
+}
+
+/// The ply twist a yarn of half width `a` and period length `len` realises for a requested
+/// twist (radians): the phase must advance by whole ply steps (`2π / N`) per period.
+pub fn realised_twist(twist: f64, plies: u8, a: f64, len: f64) -> f64 {
+    if plies <= 1 || twist <= 0.0 || len <= 0.0 {
+        return 0.0;
+    }
+    let step = std::f64::consts::TAU / plies as f64;
+    let steps = (twist.tan() / a * len / step).round().max(1.0);
+    (a * steps * step / len).atan()
+}
+
+impl Fabric {
+    /// The smallest repeat `(nx, ny)` of the tile (at most 16 tiles) over which every yarn's
+    /// realised ply twist is within 1.5° of the requested one, or the closest one when none is.
+    /// (A tighter bound can need many repeats, and each costs texels per thread.)
+    pub fn twist_repeats(&self) -> (usize, usize) {
+        let err = |nx: usize, ny: usize| {
+            self.yarns
+                .iter()
+                .filter(|y| y.plies.count > 1 && y.plies.twist > 0.0)
+                .map(|y| {
+                    let n = if y.period.x != 0.0 { nx } else { ny } as f64;
+                    let got =
+                        realised_twist(y.plies.twist, y.plies.count, y.half_width, y.length() * n);
+                    (got - y.plies.twist).abs()
+                })
+                .fold(0.0, f64::max)
+        };
+        let mut best: Option<((usize, usize), f64)> = None;
+        for cost in 1..=16 {
+            for nx in 1..=cost {
+                if cost % nx != 0 {
+                    continue;
+                }
+                let ny = cost / nx;
+                let e = err(nx, ny);
+                if e <= 1.5f64.to_radians() {
+                    return (nx, ny);
+                }
+                if best.is_none_or(|b| e < b.1 - 1e-12) {
+                    best = Some(((nx, ny), e));
+                }
+            }
+        }
+        best.map_or((1, 1), |b| b.0)
+    }
+
+    /// Recomputes every yarn's ply phase rate for its (possibly lengthened) period.
+    pub fn refinished(self) -> Fabric {
+        Fabric {
+            yarns: self.yarns.into_iter().map(YarnCurve::finish).collect(),
+            ..self
         }
     }
 }

@@ -160,7 +160,14 @@ impl Loaded {
             }
             PatternSpec::Knit(k) => knit::lower_knit(k, &src)?,
         };
-        // Near-square texels: a long, thin tile is repeated along its short side.
+        // Enough repeats along the yarns for the ply twist to come within 1.5° of the request
+        // (the ply pattern must wrap with the tile), then near-square texels.
+        let (nx, ny) = f.twist_repeats();
+        let f = if (nx, ny) == (1, 1) {
+            f
+        } else {
+            f.repeated(nx, ny).refinished()
+        };
         let mut f = f.squared();
         if f.name.is_empty() {
             f.name = Path::new(&self.source.name)

@@ -376,11 +376,23 @@ fn wif_drafts_weave_as_their_threading_tieup_and_treadling_say() {
             }
         }
         // And through the whole compiler: what the front shows at each crossing.
-        let res = 8 * expected[0].len().max(expected.len()) as u32;
+        // (The tile may repeat the draft so that the ply twist wraps with it.)
+        let (f0, _) = compile(&loaded, 4);
+        let warps = f0.yarns.iter().filter(|y| y.kind == YarnKind::Warp).count();
+        let picks = f0.yarns.len() - warps;
+        let res = 8 * warps.max(picks) as u32;
         let (f, m) = compile(&loaded, res);
         let vis = visible_warps(&f, &m);
+        let (dp, dw) = (expected.len(), expected[0].len());
+        assert!(
+            picks % dp == 0 && warps % dw == 0,
+            "{file}: the tile holds whole drafts"
+        );
+        let tiled: Vec<Vec<bool>> = (0..picks)
+            .map(|i| (0..warps).map(|j| expected[i % dp][j % dw]).collect())
+            .collect();
         assert_eq!(
-            vis, expected,
+            vis, tiled,
             "{file}: the front shows the draft's interlacement"
         );
         let warp_colour = f.yarns[0].appearance.k_rd;
@@ -537,6 +549,26 @@ fn dense_weaves_have_no_seams_at_any_sampling() {
                 holes, 0,
                 "{name} at {res}² × {ss}: {holes} texels not fully covered"
             );
+        }
+    }
+}
+
+#[test]
+fn library_patterns_realise_their_ply_twist_closely() {
+    for p in library() {
+        let f = load(&p).unwrap().lower().unwrap();
+        for y in &f.yarns {
+            if y.plies.count > 1 && y.plies.twist > 0.0 {
+                let err = (y.effective_ply_twist - y.plies.twist).abs().to_degrees();
+                assert!(
+                    err <= 2.5,
+                    "{}: {} asked {:.1}°, realised {:.1}°",
+                    p.display(),
+                    y.yarn_name,
+                    y.plies.twist.to_degrees(),
+                    y.effective_ply_twist.to_degrees()
+                );
+            }
         }
     }
 }
