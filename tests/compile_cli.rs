@@ -450,3 +450,31 @@ fn oversized_or_non_finite_inputs_are_refused_early() {
         "{e}"
     );
 }
+
+#[test]
+fn preview_draws_the_precompute_sheet_too() {
+    let t = tempfile::tempdir().unwrap();
+    let p = pattern(
+        t.path(),
+        "Woven(weave: Twill(over: 2, under: 1), output: (resolution: 32))",
+    );
+    for args in [
+        vec!["compile", p, "-o", "w.bundle"],
+        vec!["precompute", "w.bundle"],
+    ] {
+        let o = clothc(t.path(), &args);
+        assert!(
+            o.status.success(),
+            "{args:?}: {}",
+            String::from_utf8_lossy(&o.stderr)
+        );
+    }
+    let o = clothc(t.path(), &["preview", "w.bundle"]);
+    let out = String::from_utf8_lossy(&o.stdout);
+    assert!(
+        out.contains("w.sheet.png") && out.contains("w.pre.png"),
+        "{out}"
+    );
+    let o = clothc(t.path(), &["preview", "w.pre", "-o", "only.png"]);
+    assert!(o.status.success() && t.path().join("only.png").is_file());
+}

@@ -110,11 +110,14 @@ fn compiled_maps_match_the_goldens() {
                         .zip(y)
                         .map(|(p, q)| (p - q).abs())
                         .fold(0.0f32, f32::max);
-                    // `!(d <= tol)` also fails on NaN, which `max` would skip.
+                    // NaN fails too, which `max` would skip.
                     let bad = x
                         .iter()
                         .zip(y)
-                        .filter(|(p, q)| !((*p - *q).abs() <= tol))
+                        .filter(|(p, q)| {
+                            let d = (*p - *q).abs();
+                            d.is_nan() || d > tol
+                        })
                         .count();
                     if bad > 0 || worst > tolerance(q) {
                         failures.push(format!(

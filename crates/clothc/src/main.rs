@@ -26,6 +26,8 @@ enum Command {
     Compile(cmd::compile::Args),
     /// Print a bundle's manifest and per-part statistics.
     Inspect(cmd::inspect::Args),
+    /// Precompute visibility (ASG) and A_G tables for a compiled bundle.
+    Precompute(cmd::precompute::Args),
     /// Draw a labelled contact sheet of every map in a bundle.
     Preview(cmd::preview::Args),
     /// Render a scene file to HDR EXR and a PNG preview.
@@ -38,6 +40,7 @@ fn main() -> ExitCode {
         Command::Bsdf(a) => cmd::bsdf::run(a),
         Command::Compile(a) => cmd::compile::run(a),
         Command::Inspect(a) => cmd::inspect::run(a),
+        Command::Precompute(a) => cmd::precompute::run(a),
         Command::Preview(a) => cmd::preview::run(a),
         Command::Render(a) => cmd::render::run(a),
     };

@@ -6,25 +6,42 @@
 //!   light or escapes to the environment, the emission is weighted against the
 //!   light-sampling pdf of that direction, so both strategies count once.
 //!   Delta lights (point, spot) and delta BSDF lobes take weight 1.
-//! - Surfaces that pass light straight through (a [`Material::Null`], later the
-//!   gaps of a sheer cloth) are crossed without counting a bounce: the camera
-//!   path picks "pass" with probability equal to the pass-through weight, and
-//!   shadow rays multiply the pass-through weights of everything they cross.
-//!   MIS keeps using the last real scattering vertex, whose direction the
-//!   crossing does not change.
+//! - Surfaces that pass light straight through (a [`Material::Null`], the gaps
+//!   and the unscattered slab light of a `Cloth`) are crossed without counting a
+//!   bounce: the camera path picks "pass" with probability equal to the
+//!   pass-through weight, and shadow rays multiply the pass-through weights of
+//!   everything they cross. MIS keeps using the last real scattering vertex,
+//!   whose direction the crossing does not change.
 //! - Thin two-sided surfaces: the shading frame's `+z` is the front normal and
 //!   both hemispheres are live, so transmission to the other side is an
 //!   ordinary (non-delta) lobe.
+//! - For tests, `integrator.strategy` (a [`Strategy`]) can switch MIS off and use only
+//!   BSDF sampling or only light sampling for lights that have a density (area lights,
+//!   environments); delta lights are always reached by NEE and delta lobes by sampling.
 //!
 //! [`Material::Null`]: crate::material::Material::Null
 
 use crate::camera::CameraRay;
+use crate::geometry::accel::SurfaceHit;
 use crate::light::Light;
 use crate::material::ShadingContext;
 use crate::math::{offset_origin, power_heuristic, Frame, Rgb};
 use crate::sampler::Sampler;
+use crate::scene::desc::Strategy;
 use crate::scene::Scene;
 use glam::Vec3;
+
+/// The local shading frame at a hit seen from `wo_w`: around the shading normal, `+x` along
+/// `dp/du`, falling back to the geometric normal when the shading normal disagrees with the
+/// side `wo_w` is on (so `wo.z > 0` exactly when the ray arrived from the front).
+fn shading_frame(h: &SurfaceHit, wo_w: Vec3) -> Frame {
+    let frame = Frame::from_normal_tangent(h.ns, h.dpdu);
+    if (frame.n.dot(wo_w) > 0.0) != (h.ng.dot(wo_w) > 0.0) {
+        Frame::from_normal_tangent(h.ng, h.dpdu)
+    } else {
+        frame
+    }
+}
 
 /// How many pass-through surfaces one ray segment may cross before it is dropped.
 const MAX_CROSSINGS: u32 = 256;
@@ -92,6 +109,7 @@ fn shadow(
             uv: h.uv,
             front: d.dot(h.ng) < 0.0,
             footprint: 0.0,
+            frame: shading_frame(&h, -d),
         };
         tr *= mat.pass_through(&ctx, -d);
         if tr == Rgb::ZERO {
@@ -100,6 +118,16 @@ fn shadow(
         o = offset_origin(h.p, h.ng, d);
     }
     Rgb::ZERO
+}
+
+/// The weight of emission found by BSDF sampling after a non-delta bounce.
+fn hit_weight(strategy: Strategy, bsdf_pdf: f32, light_pdf: f32) -> f32 {
+    match strategy {
+        Strategy::Mis => power_heuristic(bsdf_pdf, light_pdf),
+        Strategy::Bsdf => 1.0,
+        // A light without a density (none here: only point/spot, never hit) would be lost.
+        Strategy::Light => 0.0,
+    }
 }
 
 /// Radiance along a camera ray.
@@ -136,7 +164,7 @@ pub fn radiance(
                 let w = if specular {
                     1.0
                 } else {
-                    power_heuristic(prev_pdf, env.env_pdf(d) * sel_pdf)
+                    hit_weight(cfg.strategy, prev_pdf, env.env_pdf(d) * sel_pdf)
                 };
                 l += beta * le * w;
             }
@@ -154,17 +182,20 @@ pub fn radiance(
                 let w = if specular {
                     1.0
                 } else {
-                    power_heuristic(prev_pdf, pdf * sel_pdf)
+                    hit_weight(cfg.strategy, prev_pdf, pdf * sel_pdf)
                 };
                 l += beta * le * w;
             }
         }
         let mat = &scene.materials[obj.material as usize];
+        let wo_w = -d;
+        let frame = shading_frame(&h, wo_w);
         let ctx = ShadingContext {
             p: h.p,
             uv: h.uv,
             front: d.dot(h.ng) < 0.0,
             footprint,
+            frame,
         };
         let bsdf = mat.bsdf(&ctx);
         if mat.has_pass_through() {
@@ -192,12 +223,6 @@ pub fn radiance(
         depth += 1;
         crossings = 0;
 
-        // Use the geometric normal when the shading normal disagrees with the side seen.
-        let wo_w = -d;
-        let mut frame = Frame::from_normal_tangent(h.ns, h.dpdu);
-        if (frame.n.dot(wo_w) > 0.0) != (h.ng.dot(wo_w) > 0.0) {
-            frame = Frame::from_normal_tangent(h.ng, h.dpdu);
-        }
         let wo = frame.to_local(wo_w);
 
         // Next-event estimation.
@@ -206,7 +231,8 @@ pub fn radiance(
             let u = s.next_2d();
             let idx = ((ul[0] * n_lights as f32) as usize).min(n_lights - 1);
             let light = &scene.lights[idx];
-            if let Some(ls) = light.sample_li(h.p, ul[1], u) {
+            let sampled = light.sample_li(h.p, ul[1], u);
+            if let Some(ls) = sampled.filter(|ls| ls.delta || cfg.strategy != Strategy::Bsdf) {
                 let wi = frame.to_local(ls.wi);
                 let same_geo = (h.ng.dot(ls.wi) > 0.0) == (h.ng.dot(wo_w) > 0.0);
                 let same_sh = wi.z * wo.z > 0.0;
@@ -217,7 +243,7 @@ pub fn radiance(
                         let tr = shadow(scene, h.p, h.ng, ls.wi, target, st);
                         if tr != Rgb::ZERO {
                             let lp = ls.pdf * sel_pdf;
-                            let w = if ls.delta {
+                            let w = if ls.delta || cfg.strategy == Strategy::Light {
                                 1.0
                             } else {
                                 power_heuristic(lp, bsdf.pdf(wo, wi))

@@ -13,12 +13,13 @@
 //! - [`scene`]: the RON scene format, its units and conventions (start here).
 //! - [`geometry`]: meshes, procedural shapes, OBJ, the obvhs BVH.
 //! - [`camera`], [`sampler`], [`film`]: image formation.
-//! - [`material`], [`light`], [`integrator`]: light transport.
+//! - [`material`], [`light`], [`integrator`]: light transport; [`cloth`]: the cloth material.
 //! - [`render()`]: the tiled, multi-threaded, deterministic driver.
 
 pub mod camera;
 #[cfg(test)]
 mod chi2;
+pub mod cloth;
 pub mod distrib;
 pub mod envmap;
 pub mod error;

@@ -28,8 +28,12 @@
 //! 3. `has_pass_through` true where that weight can be non-zero, so shadow
 //!    rays look for the surfaces they cross.
 //! 4. A `MaterialDesc` variant and its lowering in `scene::parts::material`.
+//!
+//! [`Material::Cloth`] (module [`crate::cloth`]) is built this way: [`Bsdf::Cloth`] holds the
+//! micro BSDF of the hit texel; its straight-through part is the pass-through weight.
 
-use crate::math::{cosine_hemisphere_pdf, luminance, sample_cosine_hemisphere, Rgb};
+use crate::cloth::{self, Cloth};
+use crate::math::{cosine_hemisphere_pdf, luminance, sample_cosine_hemisphere, Frame, Rgb};
 use crate::texture::Texture;
 use glam::{Vec2, Vec3};
 use std::f32::consts::FRAC_1_PI;
@@ -43,6 +47,9 @@ pub struct ShadingContext {
     pub front: bool,
     /// World-space width of the ray's footprint at the hit (for filtering).
     pub footprint: f32,
+    /// The local shading frame (`+z` the front normal, `+x` along `dp/du`) the BSDF's
+    /// directions are in; [`Material::pass_through`] uses it for direction-dependent weights.
+    pub frame: Frame,
 }
 
 /// A sampled direction.
@@ -62,6 +69,9 @@ pub enum Bsdf {
     Diffuse { albedo: Rgb },
     /// Lambertian reflection `r` on `wo`'s side and Lambertian transmission `t` to the other side.
     DiffuseTransmitter { r: Rgb, t: Rgb },
+    /// The micro cloth BSDF of one texel without its delta lobe (which is the material's
+    /// pass-through weight); `sample` and `pdf` are conditioned on not passing (see [`cloth`]).
+    Cloth(clothc_bsdf::ClothBsdf),
 }
 
 impl Bsdf {
@@ -76,6 +86,7 @@ impl Bsdf {
                 }
             }
             Bsdf::DiffuseTransmitter { r, t } => (if same { r } else { t }) * FRAC_1_PI,
+            Bsdf::Cloth(b) => b.eval(wo, wi),
         }
     }
 
@@ -93,6 +104,7 @@ impl Bsdf {
                 let pr = reflect_probability(r, t);
                 (if same { pr } else { 1.0 - pr }) * cosine_hemisphere_pdf(wi.z.abs())
             }
+            Bsdf::Cloth(b) => cloth::conditional_pdf(&b, wo, wi),
         }
     }
 
@@ -100,6 +112,15 @@ impl Bsdf {
     pub fn sample(&self, wo: Vec3, uc: f32, u: [f32; 2]) -> Option<BsdfSample> {
         if wo.z == 0.0 {
             return None;
+        }
+        if let Bsdf::Cloth(b) = self {
+            let (wi, f, pdf) = cloth::sample_non_delta(b, wo, uc, u)?;
+            return Some(BsdfSample {
+                wi,
+                f,
+                pdf,
+                delta: false,
+            });
         }
         let side = wo.z.signum();
         let mut wi = sample_cosine_hemisphere(u);
@@ -128,6 +149,7 @@ impl Bsdf {
                     delta: false,
                 })
             }
+            Bsdf::Cloth(_) => unreachable!("handled above"),
         }
     }
 }
@@ -153,6 +175,8 @@ pub enum Material {
     },
     /// No scattering at all: rays and shadow rays pass straight through.
     Null,
+    /// A compiled map bundle with the micro cloth BSDF (see [`crate::cloth`]).
+    Cloth(Cloth),
 }
 
 impl Material {
@@ -171,14 +195,16 @@ impl Material {
                 t: transmittance.eval(ctx.uv) * *coverage,
             }),
             Material::Null => None,
+            Material::Cloth(c) => c.bsdf(ctx).map(Bsdf::Cloth),
         }
     }
 
     /// Straight-through (delta) transmittance for a ray travelling along `-wo`
     /// (world space; may depend on direction and side for thin sheer surfaces).
-    pub fn pass_through(&self, _ctx: &ShadingContext, _wo: Vec3) -> Rgb {
+    pub fn pass_through(&self, ctx: &ShadingContext, wo: Vec3) -> Rgb {
         match self {
             Material::Null => Rgb::ONE,
+            Material::Cloth(c) => Rgb::splat(c.pass_through(ctx, wo)),
             Material::Diffuse { coverage, .. } | Material::DiffuseTransmitter { coverage, .. } => {
                 Rgb::splat(1.0 - coverage)
             }
@@ -188,7 +214,8 @@ impl Material {
     /// Cheap test: can this material ever pass light straight through?
     pub fn has_pass_through(&self) -> bool {
         match self {
-            Material::Null => true,
+            // Gaps, and the slab's unscattered light `exp(−T Λ)`, which is > 0 for any finite T.
+            Material::Null | Material::Cloth(_) => true,
             Material::Diffuse { coverage, .. } | Material::DiffuseTransmitter { coverage, .. } => {
                 *coverage < 1.0
             }
@@ -247,6 +274,7 @@ mod tests {
             let expect = match b {
                 Bsdf::Diffuse { albedo } => albedo,
                 Bsdf::DiffuseTransmitter { r, t } => r + t,
+                Bsdf::Cloth(_) => unreachable!("tested in tests/cloth.rs"),
             };
             assert!(
                 (albedo - expect).abs().max_element() < 1e-3,

@@ -3,6 +3,7 @@
 pub mod bsdf;
 pub mod compile;
 pub mod inspect;
+pub mod precompute;
 pub mod preview;
 pub mod render;
 

@@ -55,11 +55,12 @@ pub(super) fn build(desc: &SceneDesc, file: &Path) -> Result<Scene> {
     }
 
     let mut images = HashMap::new();
+    let mut bundles = HashMap::new();
     let mut materials = Vec::new();
     let mut index = HashMap::new();
     for (name, m) in &desc.materials {
         index.insert(name.as_str(), materials.len() as u32);
-        materials.push(material(&ctx, name, m, &mut images)?);
+        materials.push(material(&ctx, name, m, &mut images, &mut bundles)?);
     }
     let mut objs = HashMap::new();
     let mut objects = Vec::new();
@@ -268,6 +269,7 @@ pub(super) fn build(desc: &SceneDesc, file: &Path) -> Result<Scene> {
             max_depth: integ.max_depth,
             rr_depth: integ.rr_depth,
             seed: integ.seed,
+            strategy: integ.strategy,
         },
         accel,
         materials,

@@ -112,6 +112,23 @@ pub struct IntegratorDesc {
     pub rr_depth: u32,
     #[serde(default)]
     pub seed: u32,
+    /// How light is found; anything but the default `Mis` is for tests.
+    #[serde(default)]
+    pub strategy: Strategy,
+}
+
+/// Which sampling strategies reach lights that have a density (area lights, environments).
+/// Delta lights always use light sampling; the variants exist so tests can check that
+/// both strategies alone and MIS agree.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Deserialize)]
+pub enum Strategy {
+    /// Next-event estimation and BSDF sampling, combined by the power heuristic.
+    #[default]
+    Mis,
+    /// BSDF sampling only (no NEE towards area lights or environments).
+    Bsdf,
+    /// Light sampling only (emission found by BSDF sampling after a scattering is dropped).
+    Light,
 }
 
 fn default_max_depth() -> u32 {
@@ -127,6 +144,7 @@ impl Default for IntegratorDesc {
             max_depth: default_max_depth(),
             rr_depth: default_rr_depth(),
             seed: 0,
+            strategy: Strategy::Mis,
         }
     }
 }
@@ -177,6 +195,48 @@ pub enum MaterialDesc {
     },
     /// Invisible pass-through (delta transmission of 1); useful for emitter-only shapes.
     Null,
+    /// A compiled map bundle rendered with the micro cloth BSDF; see [`crate::cloth`].
+    Cloth {
+        /// The `NAME.bundle` directory, relative to the scene file.
+        bundle: String,
+        /// Tile repeats per UV unit `(u, v)` (default `(1, 1)`).
+        #[serde(default, deserialize_with = "some")]
+        repeat: Option<(f32, f32)>,
+        /// Or: millimetres one UV unit spans `(u, v)`; repeats = `scale_mm / tile_mm`.
+        #[serde(default, deserialize_with = "some")]
+        scale_mm: Option<(f32, f32)>,
+        #[serde(default)]
+        overrides: ClothOverridesDesc,
+    },
+}
+
+/// Appearance values that replace the bundle's on every yarn texel (each optional).
+#[derive(Debug, Clone, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ClothOverridesDesc {
+    #[serde(default, deserialize_with = "some")]
+    pub k_rs: Option<V3>,
+    #[serde(default, deserialize_with = "some")]
+    pub k_rd: Option<V3>,
+    #[serde(default, deserialize_with = "some")]
+    pub k_ts: Option<V3>,
+    #[serde(default, deserialize_with = "some")]
+    pub k_td: Option<V3>,
+    #[serde(default, deserialize_with = "some")]
+    pub sigma: Option<f32>,
+    #[serde(default, deserialize_with = "some")]
+    pub thickness: Option<f32>,
+    #[serde(default, deserialize_with = "some")]
+    pub w: Option<f32>,
+}
+
+/// An optional field written without `Some(…)`: present means `Some`.
+fn some<'de, D, T>(d: D) -> Result<Option<T>, D::Error>
+where
+    D: serde::Deserializer<'de>,
+    T: Deserialize<'de>,
+{
+    T::deserialize(d).map(Some)
 }
 
 #[derive(Debug, Clone, Deserialize)]

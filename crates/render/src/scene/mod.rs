@@ -50,7 +50,7 @@
 //! Scene(
 //!     camera: (from: (0, 1, 4), to: (0, 0.5, 0), fov: 40, fov_axis: X),
 //!     film: (width: 256, height: 256, spp: 64, exposure: 0, variance: true),
-//!     integrator: (max_depth: 8, rr_depth: 3, seed: 0),
+//!     integrator: (max_depth: 8, rr_depth: 3, seed: 0), // strategy: Mis (Bsdf, Light: tests)
 //!     materials: {
 //!         "white": Diffuse(albedo: Rgb(0.8, 0.8, 0.8)),
 //!         "checker": Diffuse(albedo: Image(path: "checker.png", uv_scale: (8, 8))),
@@ -59,6 +59,8 @@
 //!         // coverage < 1: sheer, the rest passes straight through (default 1).
 //!         "gauze": Diffuse(albedo: Rgb(0.9, 0.9, 0.9), coverage: 0.4),
 //!         "invisible": Null,
+//!         // A compiled bundle (`clothc compile`), see `crate::cloth` for all fields.
+//!         "denim": Cloth(bundle: "../../out/denim.bundle", repeat: (8, 8)),
 //!     },
 //!     shapes: [
 //!         (shape: Sphere(radius: 0.5), material: "white",
@@ -108,6 +110,8 @@ pub struct Settings {
     pub max_depth: u32,
     pub rr_depth: u32,
     pub seed: u32,
+    /// MIS (default) or one strategy alone (tests).
+    pub strategy: desc::Strategy,
 }
 
 /// What a scene triangle belongs to.

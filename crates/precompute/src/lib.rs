@@ -1,0 +1,298 @@
+//! The precompute stage of clothc: from a compiled map bundle to the visibility and normaliser
+//! data the meso-scale BSDF needs.
+//!
+//! For each side (front, seen from +z; back, seen from −z, its heights mirrored) and each texel:
+//! 1. the exact horizon at `azimuths` evenly spaced azimuths, marched over the periodic height
+//!    field with the neighbouring tiles' shadows ([`horizon`]);
+//! 2. an anisotropic spherical Gaussian fitted in closed form to that visibility, and the
+//!    exact visible fraction of the hemisphere ([`asg`]);
+//! 3. per side, tables over outgoing directions of the normalisers `F` (visible fraction) and
+//!    `A` (visible projected area), computed with the ASG — and, with `exact`, also with the
+//!    exact horizons ([`ag`]). `A / cos θ` measures how good the visibility is (it is 1 for an
+//!    exact, gapless height field).
+//!
+//! ```no_run
+//! # fn main() -> Result<(), Box<dyn std::error::Error>> {
+//! let (m, maps) = clothc_bundle::read_map_bundle("out/plain.bundle".as_ref())?;
+//! let settings = clothc_precompute::Settings::default();
+//! let pre = clothc_precompute::precompute(&maps, &settings, &|_| {})?;
+//! let manifest = clothc_precompute::bundle::manifest_for(&m, &pre);
+//! clothc_precompute::bundle::write_precompute("out/plain.pre".as_ref(), &manifest, &pre)?;
+//! # Ok(()) }
+//! ```
+//!
+//! Everything is a pure function of the maps and [`Settings`]: the output is the same bytes at
+//! any thread count. For the renderer: evaluate visibility with [`Asg::eval`] (or
+//! [`exact_visibility`] on the stored horizons when it is asked for exact visibility) and
+//! normalise with the matching table (`ag` for the ASG, `ag_exact` for exact), `F` for
+//! reading A of `MODEL-NOTES.md`, `A` for reading B. Not done yet: coarser levels (mips); the
+//! manifest's `level` is always 0. Files: [`bundle`] (`NAME.pre/`, documented in `docs/bundle-format.md`);
+//! pictures: [`preview::preview_sheet`].
+
+pub mod ag;
+pub mod asg;
+pub mod bundle;
+pub mod horizon;
+pub mod preview;
+
+use clothc_bundle::{Maps, SideMaps};
+use rayon::prelude::*;
+
+pub use ag::AgTable;
+pub use asg::{exact_visibility, fit_error, Asg};
+pub use horizon::{HeightField, Horizons};
+
+/// What the stage computes; every field is checked by [`Settings::validate`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Settings {
+    /// Horizon azimuths per texel: a multiple of 4 (so ±x and ±y are sampled), 4 to 1024.
+    pub azimuths: usize,
+    /// A_G table size: polar cells over [0, π/2) (1 to 1024) and azimuthal cells (1 to 4096).
+    pub ag_theta: usize,
+    pub ag_phi: usize,
+    /// At most this many texels per axis enter the A_G integrals (one per cell of a
+    /// stratified sub-grid, see [`ag::sample_texels`]), 1 to 16384.
+    pub ag_texels: usize,
+    /// Also keep the exact horizons and the A_G tables computed with them.
+    pub exact: bool,
+}
+
+impl Default for Settings {
+    fn default() -> Self {
+        Settings {
+            azimuths: 32,
+            ag_theta: 32,
+            ag_phi: 64,
+            ag_texels: 256,
+            exact: false,
+        }
+    }
+}
+
+/// What can go wrong computing.
+#[derive(Debug, thiserror::Error)]
+pub enum PrecomputeError {
+    #[error("{name} = {value}: {reason}")]
+    Setting {
+        name: &'static str,
+        value: String,
+        reason: String,
+    },
+    #[error("the maps cannot be precomputed: {0}")]
+    Maps(String),
+}
+
+impl Settings {
+    /// Checks every parameter; the error names the parameter, its value and the valid range.
+    pub fn validate(&self) -> Result<(), PrecomputeError> {
+        let bad = |name: &'static str, value: usize, reason: &str| {
+            Err(PrecomputeError::Setting {
+                name,
+                value: value.to_string(),
+                reason: reason.into(),
+            })
+        };
+        if !(4..=1024).contains(&self.azimuths) || !self.azimuths.is_multiple_of(4) {
+            return bad(
+                "azimuths",
+                self.azimuths,
+                "must be a multiple of 4 from 4 to 1024",
+            );
+        }
+        if !(1..=1024).contains(&self.ag_theta) {
+            return bad("ag-size θ cells", self.ag_theta, "must be 1 to 1024");
+        }
+        if !(1..=4096).contains(&self.ag_phi) {
+            return bad("ag-size φ cells", self.ag_phi, "must be 1 to 4096");
+        }
+        if !(1..=16384).contains(&self.ag_texels) {
+            return bad("ag-texels", self.ag_texels, "must be 1 to 16384");
+        }
+        Ok(())
+    }
+
+    /// Units of work [`precompute`] reports through its progress callback for `n × n` maps.
+    pub fn work_units(&self, n: usize) -> u64 {
+        let ag = if self.exact { 2 } else { 1 } * self.ag_theta;
+        2 * (self.azimuths + n + ag) as u64
+    }
+}
+
+/// Fit-error statistics of one side (L1, fraction of the hemisphere; see [`asg`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FitStats {
+    /// Texels measured (the A_G sub-grid).
+    pub texels: usize,
+    pub mean: f32,
+    pub p95: f32,
+    pub max: f32,
+}
+
+/// The precomputed data of one side.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SidePre {
+    /// Per texel (row-major like the maps): the visibility lobe.
+    pub asg: Vec<Asg>,
+    /// Per texel: exact visible fraction of the hemisphere (solid angle / 2π).
+    pub visible: Vec<f32>,
+    /// Normalisers with the ASG visibility.
+    pub ag: AgTable,
+    /// Normalisers with the exact visibility (`exact` only).
+    pub ag_exact: Option<AgTable>,
+    /// The exact horizons (`exact` only).
+    pub horizons: Option<Horizons>,
+    pub fit: FitStats,
+}
+
+/// Both sides' precomputed data, for maps of `resolution²` texels.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Precomputed {
+    pub resolution: u32,
+    pub tile_mm: [f32; 2],
+    pub settings: Settings,
+    /// Texels per axis the A_G sub-grid actually used.
+    pub ag_texels_used: usize,
+    pub front: SidePre,
+    pub back: SidePre,
+}
+
+impl Precomputed {
+    pub fn side(&self, name: &str) -> Option<&SidePre> {
+        match name {
+            "front" => Some(&self.front),
+            "back" => Some(&self.back),
+            _ => None,
+        }
+    }
+}
+
+/// Runs the stage on validated maps. `progress(units)` is called as work completes (total
+/// [`Settings::work_units`]).
+pub fn precompute(
+    maps: &Maps,
+    settings: &Settings,
+    progress: &(dyn Fn(u64) + Sync),
+) -> Result<Precomputed, PrecomputeError> {
+    settings.validate()?;
+    let n = maps.resolution as usize;
+    if n == 0 || maps.front.len() != n * n || maps.back.len() != n * n {
+        return Err(PrecomputeError::Maps(format!(
+            "the maps hold {} and {} texels, but resolution {n} needs {}",
+            maps.front.len(),
+            maps.back.len(),
+            n * n
+        )));
+    }
+    if !(maps.tile_mm[0].is_finite()
+        && maps.tile_mm[1].is_finite()
+        && maps.tile_mm[0] > 0.0
+        && maps.tile_mm[1] > 0.0)
+    {
+        return Err(PrecomputeError::Maps(format!(
+            "tile size {:?} mm is not positive",
+            maps.tile_mm
+        )));
+    }
+    for (name, s) in [("front", &maps.front), ("back", &maps.back)] {
+        if let Some(k) = s.height.iter().position(|h| !h.is_finite()) {
+            return Err(PrecomputeError::Maps(format!(
+                "{name}.height at texel ({}, {}) is {}",
+                k % n,
+                k / n,
+                s.height[k]
+            )));
+        }
+    }
+    let texels = ag::sample_texels(n, settings.ag_texels);
+    let front = side(maps, &maps.front, 1.0, settings, &texels, progress);
+    let back = side(maps, &maps.back, -1.0, settings, &texels, progress);
+    Ok(Precomputed {
+        resolution: maps.resolution,
+        tile_mm: maps.tile_mm,
+        settings: *settings,
+        ag_texels_used: n.div_ceil(n.div_ceil(settings.ag_texels)),
+        front,
+        back,
+    })
+}
+
+fn side(
+    maps: &Maps,
+    s: &SideMaps,
+    sign: f32,
+    settings: &Settings,
+    texels: &[usize],
+    progress: &(dyn Fn(u64) + Sync),
+) -> SidePre {
+    let n = maps.resolution as usize;
+    let up: Vec<f32> = s.height.iter().map(|&h| h * sign).collect();
+    let hf = HeightField {
+        n,
+        px: maps.tile_mm[0] / n as f32,
+        py: maps.tile_mm[1] / n as f32,
+        height: &up,
+    };
+    let hz = horizon::horizons(hf, settings.azimuths, &|| progress(1));
+    let wedges = asg::Wedges::new(settings.azimuths);
+    let fitted: Vec<Vec<(Asg, f32)>> = (0..n)
+        .into_par_iter()
+        .map(|j| {
+            let row = (0..n)
+                .map(|i| asg::fit(hz.texel(j * n + i), &wedges, sign))
+                .collect();
+            progress(1);
+            row
+        })
+        .collect();
+    let (lobes, visible): (Vec<Asg>, Vec<f32>) = fitted.into_iter().flatten().unzip();
+
+    let mut errs: Vec<f32> = texels
+        .par_iter()
+        .map(|&t| asg::fit_error(&lobes[t], hz.texel(t), sign))
+        .collect();
+    errs.sort_by(f32::total_cmp);
+    let fit = FitStats {
+        texels: errs.len(),
+        mean: (errs.iter().map(|&e| e as f64).sum::<f64>() / errs.len().max(1) as f64) as f32,
+        p95: errs
+            .get((errs.len() * 95 / 100).min(errs.len().saturating_sub(1)))
+            .copied()
+            .unwrap_or(0.0),
+        max: errs.last().copied().unwrap_or(0.0),
+    };
+
+    let normals: Vec<[f32; 3]> = texels.iter().map(|&t| s.normal[t]).collect();
+    let sampled = ag::Sampled::new(&normals, sign);
+    let sub: Vec<Asg> = texels.iter().map(|&t| lobes[t]).collect();
+    let tick = || progress(1);
+    let ag = ag::table_asg(
+        &sub,
+        &sampled,
+        settings.ag_theta,
+        settings.ag_phi,
+        sign,
+        &tick,
+    );
+    let (ag_exact, horizons) = if settings.exact {
+        let hs: Vec<&[f32]> = texels.iter().map(|&t| hz.texel(t)).collect();
+        let t = ag::table_exact(
+            &hs,
+            &sampled,
+            settings.ag_theta,
+            settings.ag_phi,
+            sign,
+            &tick,
+        );
+        (Some(t), Some(hz))
+    } else {
+        (None, None)
+    };
+    SidePre {
+        asg: lobes,
+        visible,
+        ag,
+        ag_exact,
+        horizons,
+        fit,
+    }
+}
