@@ -27,6 +27,11 @@
 //! depth follows Choi & Lo's `1 − cos 2πt` profile, so the head passes behind the legs of the loop
 //! above (front view, knit) and the legs pull through the head of the loop below.
 //!
+//! Mirror symmetry: reverse stockinette is stockinette mirrored through the mid-plane
+//! (`z → −z`), so its front maps are stockinette's back maps with `height` and the normals' z
+//! negated (and, for twisted yarns, the twist handedness mirrored, as a mirror image of a helix
+//! is).
+//!
 //! Cables: a `C4F`/`C4B`/`C6F`/`C6B` in row `r` moves the heads of the loops of row `r − 1`
 //! under it by half the cable's width (the right half to the left, the left half to the right),
 //! shearing those loops smoothly from base to head; the half that crosses in front is lifted by
