@@ -208,6 +208,17 @@ pub fn write_map_bundle(dest: &Path, manifest: &Manifest, maps: &Maps) -> Result
 
 /// Reads and checks a bundle's manifest only.
 pub fn read_manifest(dir: &Path) -> Result<Manifest, BundleError> {
+    read_manifest_of(dir, Stage::Compile, "a compiled map bundle")
+}
+
+/// Reads the manifest of a bundle of any stage: checks that `dir` is a directory with a
+/// readable `manifest.ron`, its format version and that its stage is `stage` (`what` names it
+/// in the message), then parses the whole manifest as `T`.
+pub fn read_manifest_of<T: serde::de::DeserializeOwned>(
+    dir: &Path,
+    stage: Stage,
+    what: &str,
+) -> Result<T, BundleError> {
     let path = dir.join("manifest.ron");
     if !dir.is_dir() {
         return Err(BundleError::NotABundle {
@@ -223,28 +234,24 @@ pub fn read_manifest(dir: &Path) -> Result<Manifest, BundleError> {
         path: dir.display().to_string(),
         reason: format!("cannot read manifest.ron ({e})"),
     })?;
-    let header: manifest::Header = ron::from_str(&text).map_err(|e| BundleError::Manifest {
+    let err = |e: ron::error::SpannedError| BundleError::Manifest {
         path: path.display().to_string(),
         line: e.span.start.line,
         col: e.span.start.col,
         message: e.code.to_string(),
-    })?;
+    };
+    let header: manifest::Header = ron::from_str(&text).map_err(err)?;
     check_version(&path, header.format_version)?;
-    if header.stage != Stage::Compile {
+    if header.stage != stage {
         return Err(BundleError::invalid(
             &path,
             format!(
-                "this is a {:?} bundle, but a compiled map bundle was expected",
+                "this is a {:?} bundle, but {what} was expected",
                 header.stage
             ),
         ));
     }
-    ron::from_str(&text).map_err(|e| BundleError::Manifest {
-        path: path.display().to_string(),
-        line: e.span.start.line,
-        col: e.span.start.col,
-        message: e.code.to_string(),
-    })
+    ron::from_str(&text).map_err(err)
 }
 
 /// Checks a format version against this build's.

@@ -17,7 +17,7 @@
 use std::fs;
 use std::path::{Path, PathBuf};
 
-use clothc_bundle::{check_version, BundleError, Manifest, PartRecord, Stage, FORMAT_VERSION};
+use clothc_bundle::{BundleError, Manifest, PartRecord, Stage, FORMAT_VERSION};
 use exr::prelude::*;
 use serde::{Deserialize, Serialize};
 use std::result::Result;
@@ -92,12 +92,6 @@ pub struct PrecomputeManifest {
     pub method: String,
     pub sides: Vec<SideRecord>,
     pub parts: Vec<PartRecord>,
-}
-
-#[derive(Debug, Deserialize)]
-struct Header {
-    format_version: u32,
-    stage: Stage,
 }
 
 /// The cache key of a precompute run.
@@ -329,39 +323,7 @@ pub fn write_precompute(
 
 /// Reads and checks a precompute bundle's manifest only.
 pub fn read_precompute_manifest(dir: &Path) -> Result<PrecomputeManifest, BundleError> {
-    let path = dir.join("manifest.ron");
-    if !dir.is_dir() {
-        return Err(BundleError::NotABundle {
-            path: dir.display().to_string(),
-            reason: if dir.exists() {
-                "it is a file, and a bundle is a directory".into()
-            } else {
-                "no such directory".into()
-            },
-        });
-    }
-    let text = fs::read_to_string(&path).map_err(|e| BundleError::NotABundle {
-        path: dir.display().to_string(),
-        reason: format!("cannot read manifest.ron ({e})"),
-    })?;
-    let err = |e: ron::error::SpannedError| BundleError::Manifest {
-        path: path.display().to_string(),
-        line: e.span.start.line,
-        col: e.span.start.col,
-        message: e.code.to_string(),
-    };
-    let header: Header = ron::from_str(&text).map_err(err)?;
-    check_version(&path, header.format_version)?;
-    if header.stage != Stage::Precompute {
-        return Err(invalid(
-            &path,
-            format!(
-                "this is a {:?} bundle, but a precompute bundle was expected",
-                header.stage
-            ),
-        ));
-    }
-    ron::from_str(&text).map_err(err)
+    clothc_bundle::read_manifest_of(dir, Stage::Precompute, "a precompute bundle")
 }
 
 fn find<'a>(
