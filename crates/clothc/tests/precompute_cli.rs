@@ -144,3 +144,30 @@ fn bad_input_gives_clear_errors_and_no_output() {
     );
     assert!(!out.exists());
 }
+
+#[test]
+fn coarser_levels_are_addressable() {
+    let t = tempfile::tempdir().unwrap();
+    std::fs::write(t.path().join("p.ron"), "Woven(output: (resolution: 32))").unwrap();
+    let run = |args: &[&str]| {
+        std::process::Command::new(env!("CARGO_BIN_EXE_clothc"))
+            .args(args)
+            .current_dir(t.path())
+            .output()
+            .unwrap()
+    };
+    assert!(run(&["compile", "p.ron", "-o", "p.bundle"])
+        .status
+        .success());
+    let o = run(&["precompute", "p.bundle", "--level", "2"]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let m =
+        clothc_precompute::bundle::read_precompute_manifest(&t.path().join("p.L2.pre")).unwrap();
+    assert_eq!(m.level, 2);
+    let (_, pre) = clothc_precompute::bundle::read_precompute(&t.path().join("p.L2.pre")).unwrap();
+    assert_eq!(pre.resolution, 8);
+    let o = run(&["precompute", "p.bundle", "--level", "9"]);
+    let e = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(e.contains("--level 9: level 9 is out of range"), "{e}");
+}

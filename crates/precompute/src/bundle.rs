@@ -79,7 +79,8 @@ pub struct PrecomputeManifest {
     /// Hash of the inputs: the compiled bundle's hash, the settings and [`ALGORITHM_VERSION`].
     pub hash: String,
     pub input: InputRecord,
-    /// Mip level of these data (0 = the maps' own resolution; only level 0 is produced yet).
+    /// Mip level of these data: the input maps halved this many times (0 = their own
+    /// resolution; `clothc precompute --level N`).
     pub level: u32,
     pub azimuths: usize,
     /// `[n_theta, n_phi]`.
@@ -410,9 +411,17 @@ pub fn read_precompute(dir: &Path) -> Result<(PrecomputeManifest, Precomputed), 
             "the manifest's part list is not the one this format version defines",
         ));
     }
-    let n = m.input.resolution as usize;
-    if n == 0 {
-        return Err(invalid(&mpath, "resolution 0"));
+    // A coarser level holds the maps halved `level` times.
+    let n = m.input.resolution.checked_shr(m.level).unwrap_or(0) as usize;
+    if n == 0 || (n as u64) << m.level != m.input.resolution as u64 {
+        return Err(invalid(
+            &mpath,
+            format!(
+                "level {} does not fit the input's {r}×{r} texels",
+                m.level,
+                r = m.input.resolution
+            ),
+        ));
     }
     let path = dir.join("precompute.exr");
     let img = clothc_bundle::exr_io::read_exr(&path)?;

@@ -25,8 +25,9 @@
 //! any thread count. For the renderer: evaluate visibility with [`Asg::eval`] (or
 //! [`exact_visibility`] on the stored horizons when it is asked for exact visibility) and
 //! normalise with the matching table (`ag` for the ASG, `ag_exact` for exact), `F` for
-//! reading A of `MODEL-NOTES.md`, `A` for reading B. Not done yet: coarser levels (mips); the
-//! manifest's `level` is always 0. Files: [`bundle`] (`NAME.pre/`, documented in `docs/bundle-format.md`);
+//! reading A of `MODEL-NOTES.md`, `A` for reading B. Coarser levels for distant cloth:
+//! `clothc precompute --level N` computes on the maps halved N times
+//! ([`clothc_bundle::Maps::level`]) into `NAME.L<N>.pre`, whose manifest records the level. Files: [`bundle`] (`NAME.pre/`, documented in `docs/bundle-format.md`);
 //! pictures: [`preview::preview_sheet`].
 
 pub mod ag;

@@ -34,6 +34,10 @@ pub struct Args {
     /// Recompute even if the output is up to date.
     #[arg(long)]
     pub force: bool,
+    /// Mip level: compute for the maps halved this many times (0 = full resolution), for
+    /// distant cloth. The default output is then NAME.L<level>.pre.
+    #[arg(long, default_value_t = 0)]
+    pub level: u32,
 }
 
 fn parse_size(s: &str) -> Result<(usize, usize), CliError> {
@@ -63,8 +67,18 @@ pub fn run(a: Args) -> Result<(), CliError> {
         .validate()
         .map_err(|e| CliError(format!("--{e}")))?;
     let input = clothc_bundle::read_manifest(&a.bundle).map_err(|e| CliError::from_error(&e))?;
-    let hash = precompute_hash(&input.hash, &settings);
-    let dest = a.output.unwrap_or_else(|| default_output(&a.bundle));
+    let mut hash = precompute_hash(&input.hash, &settings);
+    if a.level > 0 {
+        hash = clothc_bundle::input_hash(&[hash.as_bytes(), b"level", &a.level.to_le_bytes()]);
+    }
+    let dest = a.output.unwrap_or_else(|| {
+        let d = default_output(&a.bundle);
+        if a.level == 0 {
+            d
+        } else {
+            d.with_extension(format!("L{}.pre", a.level))
+        }
+    });
     if !a.force {
         if let Ok(m) = read_precompute_manifest(&dest) {
             if m.hash == hash && dest.join("precompute.exr").is_file() {
@@ -79,6 +93,9 @@ pub fn run(a: Args) -> Result<(), CliError> {
     }
     let (input, maps) =
         clothc_bundle::read_map_bundle(&a.bundle).map_err(|e| CliError::from_error(&e))?;
+    let maps = maps
+        .level(a.level)
+        .map_err(|m| CliError(format!("--level {}: {m}", a.level)))?;
 
     let n = maps.resolution as usize;
     let pb =
@@ -103,7 +120,9 @@ pub fn run(a: Args) -> Result<(), CliError> {
     .map_err(|e| CliError(format!("{}: {e}", a.bundle.display())))?;
     pb.finish_and_clear();
     let compute_s = t0.elapsed().as_secs_f64();
-    let manifest = manifest_for(&input, &pre);
+    let mut manifest = manifest_for(&input, &pre);
+    manifest.level = a.level;
+    manifest.hash = hash;
     write_precompute(&dest, &manifest, &pre).map_err(|e| CliError::from_error(&e))?;
     println!(
         "precomputed {}: {n}×{n} texels, {} azimuths, A_G {}×{} over {}² texels{} → {} ({compute_s:.2} s computing, {:.2} s in all)",
