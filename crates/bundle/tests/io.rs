@@ -281,6 +281,9 @@ fn coarser_levels_halve_the_maps_and_keep_them_valid() {
     assert!((l1.front.coverage[0] - at(&m.front.coverage)).abs() < 1e-6);
     assert_eq!(m.level(3).unwrap().resolution, 1);
     let e = m.level(4).unwrap_err();
-    assert!(e.contains("level 4 is out of range") && e.contains("halved only 3 times"), "{e}");
+    assert!(
+        e.contains("level 4 is out of range") && e.contains("halved only 3 times"),
+        "{e}"
+    );
     assert!(maps(6).level(2).is_err(), "6 → 3 cannot be halved again");
 }
