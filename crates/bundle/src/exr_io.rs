@@ -155,7 +155,8 @@ pub fn part_channels(
         .collect()
 }
 
-fn find_part<'a>(
+/// The part of a multi-part EXR with this name, or an error naming the file and part.
+pub fn find_part<'a>(
     path: &Path,
     image: &'a FlatImage,
     part: &str,

@@ -334,18 +334,7 @@ fn find<'a>(
     w: usize,
     h: usize,
 ) -> Result<&'a Layer<AnyChannels<FlatSamples>>, BundleError> {
-    let l = img
-        .layer_data
-        .iter()
-        .find(|l| {
-            l.attributes
-                .layer_name
-                .as_ref()
-                .map(|t| t.to_string())
-                .as_deref()
-                == Some(part)
-        })
-        .ok_or_else(|| invalid(path, format!("part {part} is missing")))?;
+    let l = clothc_bundle::exr_io::find_part(path, img, part)?;
     if l.size != Vec2(w, h) {
         return Err(invalid(
             path,
