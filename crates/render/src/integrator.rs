@@ -88,6 +88,12 @@ impl RayStats {
 /// grazing angles (pbrt-v4's `SpawnRayTo`), and stops just short of it. `from` is the scene
 /// object `p` lies on (a ray that leaves a convex light-passing shell skips the search for it,
 /// [`crate::scene::Shell`]).
+///
+/// The ray carries the footprint a BSDF-sampled ray leaving `p` would carry (`footprint` at
+/// `p`, growing by `spread` per unit length), so a cloth it crosses is read at the level a
+/// path vertex there would use and both strategies of the light integral see the same cloth;
+/// the choice between the two nearest levels is made by [`level_choice`] of the crossing.
+#[allow(clippy::too_many_arguments)]
 #[inline(always)]
 fn shadow(
     scene: &Scene,
@@ -96,6 +102,7 @@ fn shadow(
     from: u32,
     wi: Vec3,
     target: Option<Vec3>,
+    (footprint, spread): (f32, f32),
     st: &mut RayStats,
 ) -> Rgb {
     const SHADOW_EPS: f32 = 1e-4;
@@ -158,9 +165,9 @@ fn shadow(
             p: h.p,
             uv: h.uv,
             front: d.dot(h.ng) < 0.0,
-            footprint: 0.0,
+            footprint: footprint + spread * (h.p - p).length(),
             dpdu_len: h.dpdu.length(),
-            u_level: 0.0,
+            u_level: level_choice(h.p),
             wo: -d,
             frame: shading_frame(&h, -d),
         };
@@ -172,6 +179,23 @@ fn shadow(
         o = offset_origin(h.p, h.ng, d);
     }
     Rgb::ZERO
+}
+
+/// A number in `[0, 1)` from the bits of a point, for the level choice of a shadow ray's
+/// crossing (which has no sampler dimension of its own: the number of crossings varies).
+/// A pure function of the point, so renders stay deterministic; for the random points of a
+/// render it is spread evenly, so the coarser level is taken with the probability a path
+/// vertex would take it.
+#[inline]
+fn level_choice(p: Vec3) -> f32 {
+    let mut h = p.x.to_bits() ^ p.y.to_bits().rotate_left(11) ^ p.z.to_bits().rotate_left(22);
+    // The finaliser of MurmurHash3.
+    h ^= h >> 16;
+    h = h.wrapping_mul(0x85eb_ca6b);
+    h ^= h >> 13;
+    h = h.wrapping_mul(0xc2b2_ae35);
+    h ^= h >> 16;
+    (h >> 8) as f32 * (1.0 / 16_777_216.0)
 }
 
 /// The weight of emission found by BSDF sampling after a non-delta bounce.
@@ -264,9 +288,8 @@ pub fn radiance(
             wo: wo_w,
             frame,
         };
-        let bsdf = mat.bsdf(&ctx);
+        let (bsdf, tr, p_pass) = mat.shade(&ctx);
         if mat.has_pass_through() {
-            let (tr, p_pass) = mat.pass_split(&ctx, &bsdf, wo_w);
             if p_pass > 0.0 && (p_pass >= 1.0 || s.next_1d() < p_pass) {
                 beta *= tr / p_pass;
                 crossings += 1;
@@ -321,7 +344,9 @@ pub fn radiance(
                     let f = f * wi.z.abs();
                     if f != Rgb::ZERO && ls.pdf > 0.0 {
                         let target = ls.dist.is_finite().then_some(ls.p);
-                        let tr = shadow(scene, h.p, h.ng, h.object, ls.wi, target, st);
+                        // The footprint a non-delta BSDF sample from here would carry.
+                        let fp = (footprint, spread.max(DIFFUSE_SPREAD));
+                        let tr = shadow(scene, h.p, h.ng, h.object, ls.wi, target, fp, st);
                         if tr != Rgb::ZERO {
                             let lp = ls.pdf * sel_pdf;
                             let w = if ls.delta || cfg.strategy == Strategy::Light {

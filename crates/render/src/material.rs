@@ -276,6 +276,28 @@ impl Material {
         }
     }
 
+    /// [`Material::bsdf`] and, for a material that passes light ([`Material::has_pass_through`]),
+    /// [`Material::pass_split`] of it (`(Rgb::ZERO, 0)` otherwise), at a camera-path vertex
+    /// seen from `ctx.wo`: cloth reads its texel once for both.
+    #[inline]
+    pub fn shade(&self, ctx: &ShadingContext) -> (Option<Bsdf<'_>>, Rgb, f32) {
+        match self {
+            Material::Cloth(c) => {
+                let (s, w, p) = c.shade(ctx);
+                (s.map(Bsdf::Cloth), Rgb::splat(w), p)
+            }
+            _ => {
+                let bsdf = self.bsdf(ctx);
+                if self.has_pass_through() {
+                    let (tr, p) = self.pass_split(ctx, &bsdf, ctx.wo);
+                    (bsdf, tr, p)
+                } else {
+                    (bsdf, Rgb::ZERO, 0.0)
+                }
+            }
+        }
+    }
+
     /// Whether the material reads a mip level (and so a sampler dimension for its choice).
     pub fn is_cloth(&self) -> bool {
         matches!(self, Material::Cloth(_))

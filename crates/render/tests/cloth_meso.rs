@@ -361,3 +361,43 @@ fn shadowed_cloth_renders_identical_bytes_at_any_thread_count() {
     );
     assert_same_bytes_at_any_thread_count(&s);
 }
+
+/// Shadow rays read the cloth they cross at the level a path vertex there would use (their
+/// footprint grows from the receiver's like a BSDF sample's): light reaching a floor through
+/// a sheer canopy with shadowing on (gaps, diffuse transmission, V and F at every level) is
+/// the same with light sampling only, BSDF sampling only and MIS.
+#[test]
+fn light_through_a_canopy_agrees_across_strategies() {
+    let dir = tempfile::tempdir().unwrap();
+    let b = compile("sheer-plain.ron", dir.path());
+    for level in 0..=5 {
+        precompute_level(&b, level);
+    }
+    let text = |strategy: &str| {
+        format!(
+            r#"Scene(
+        camera: (from: (0, 0.3, 2.0), to: (0, 0, 0), fov: 30, fov_axis: X),
+        film: (width: 6, height: 6, spp: 512),
+        integrator: (max_depth: 2, strategy: {strategy}),
+        materials: {{
+            "floor": Diffuse(albedo: Rgb(0.5, 0.5, 0.5)),
+            "canopy": Cloth(bundle: "sheer-plain.bundle", precompute: "sheer-plain.pre",
+                            repeat: (24, 24), overrides: (k_rs: (0, 0, 0), k_ts: (0, 0, 0),
+                            k_rd: (0.3, 0.3, 0.3), k_td: (0.4, 0.4, 0.4))),
+        }},
+        shapes: [
+            (shape: Rectangle(width: 6, height: 6), material: "floor", transform: [RotateX(-90)]),
+            (shape: Rectangle(width: 6, height: 6), material: "canopy",
+             transform: [RotateX(-90), Translate((0, 0.6, 0))]),
+        ],
+        lights: [ Rectangle(width: 2, height: 2, radiance: (4, 4, 4),
+                            transform: [RotateX(90), Translate((0, 1.5, 0))]) ],
+    )"#
+        )
+    };
+    let outs: Vec<_> = ["Mis", "Bsdf", "Light"]
+        .iter()
+        .map(|st| run(&scene_at(dir.path(), &text(st)), 2))
+        .collect();
+    assert_strategies_agree(&outs, "floor under a cloth canopy", 0.01);
+}

@@ -8,32 +8,118 @@ use clothc_bsdf::ClothParams;
 use clothc_bundle::{Maps, SideMaps};
 use clothc_precompute::{AgTable, Asg, Precomputed};
 use glam::{Vec2, Vec3};
-use std::collections::BTreeMap;
+use std::collections::{BTreeMap, HashMap};
 use std::f32::consts::{FRAC_PI_2, TAU};
 use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 
-/// One texel's parameters on one side, resolved from the maps once at load.
+/// One texel on one side: its frame and coverage, and which of the fabric's few yarn
+/// appearances ([`Look`]) it wears. 32 bytes, aligned so that a lookup reads one cache line:
+/// the texel read is the cache miss of a cloth hit (secondary rays land anywhere on the
+/// tile), so the record holds only what varies per texel.
 #[derive(Clone, Copy, Debug)]
+#[repr(C, align(32))]
 pub(crate) struct Texel {
-    /// Already [`ClothParams::sanitized`], so a hit builds its BSDF with
-    /// `ClothBsdf::from_sanitized`.
-    pub(crate) params: ClothParams,
-    /// `id = 0` or `coverage = 0`: no yarn.
-    pub(crate) gap: bool,
+    tangent: Vec3,
+    normal: Vec3,
+    coverage: f32,
+    /// Index into [`ClothMaps::looks`]; [`GAP`] where there is no yarn.
+    look: u32,
+}
+
+/// [`Texel::look`] of a texel without yarn (`id = 0` or `coverage = 0`).
+const GAP: u32 = u32::MAX;
+
+/// The appearance parameters of a texel that do not vary across a yarn: stored once per
+/// distinct value (compared bit for bit) and shared by every texel, level and side.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct Look {
+    sigma: f32,
+    thickness: f32,
+    w: f32,
+    k_rs: Vec3,
+    k_rd: Vec3,
+    k_ts: Vec3,
+    k_td: Vec3,
+}
+
+impl Look {
+    fn of(p: &ClothParams) -> Look {
+        Look {
+            sigma: p.sigma,
+            thickness: p.thickness,
+            w: p.w,
+            k_rs: p.k_rs,
+            k_rd: p.k_rd,
+            k_ts: p.k_ts,
+            k_td: p.k_td,
+        }
+    }
+
+    fn bits(&self) -> [u32; 15] {
+        let [r0, r1, r2] = self.k_rs.to_array();
+        let [d0, d1, d2] = self.k_rd.to_array();
+        let [t0, t1, t2] = self.k_ts.to_array();
+        let [e0, e1, e2] = self.k_td.to_array();
+        [
+            self.sigma,
+            self.thickness,
+            self.w,
+            r0,
+            r1,
+            r2,
+            d0,
+            d1,
+            d2,
+            t0,
+            t1,
+            t2,
+            e0,
+            e1,
+            e2,
+        ]
+        .map(f32::to_bits)
+    }
+}
+
+impl Texel {
+    /// The texel's [`ClothParams::sanitized`] parameters (exactly those of the maps), with
+    /// `looks` the palette it indexes; `None` in a gap.
+    #[inline]
+    pub(crate) fn params(&self, looks: &[Look]) -> Option<ClothParams> {
+        let l = looks.get(self.look as usize)?;
+        Some(ClothParams {
+            tangent: self.tangent,
+            normal: self.normal,
+            sigma: l.sigma,
+            thickness: l.thickness,
+            w: l.w,
+            k_rs: l.k_rs,
+            k_rd: l.k_rd,
+            k_ts: l.k_ts,
+            k_td: l.k_td,
+            coverage: self.coverage,
+        })
+    }
 }
 
 fn v3(a: [f32; 3]) -> Vec3 {
     Vec3::from_array(a)
 }
 
-fn side_texels(s: &SideMaps) -> Vec<Texel> {
-    (0..s.len())
-        .map(|k| {
-            let [sigma, thickness, w] = s.params[k];
-            let gap = s.id[k] == 0 || s.coverage[k] <= 0.0;
-            Texel {
-                params: ClothParams {
+/// The palette of [`Look`]s being built, with the index of each value seen so far.
+#[derive(Default)]
+struct Palette {
+    looks: Vec<Look>,
+    index: HashMap<[u32; 15], u32>,
+}
+
+impl Palette {
+    fn side_texels(&mut self, s: &SideMaps) -> Vec<Texel> {
+        (0..s.len())
+            .map(|k| {
+                let [sigma, thickness, w] = s.params[k];
+                let p = ClothParams {
                     tangent: v3(s.tangent[k]),
                     normal: v3(s.normal[k]),
                     sigma,
@@ -45,11 +131,26 @@ fn side_texels(s: &SideMaps) -> Vec<Texel> {
                     k_td: v3(s.k_td[k]),
                     coverage: s.coverage[k],
                 }
-                .sanitized(),
-                gap,
-            }
-        })
-        .collect()
+                .sanitized();
+                let look = if s.id[k] == 0 || s.coverage[k] <= 0.0 {
+                    GAP
+                } else {
+                    let l = Look::of(&p);
+                    let looks = &mut self.looks;
+                    *self.index.entry(l.bits()).or_insert_with(|| {
+                        looks.push(l);
+                        (looks.len() - 1) as u32
+                    })
+                };
+                Texel {
+                    tangent: p.tangent,
+                    normal: p.normal,
+                    coverage: p.coverage,
+                    look,
+                }
+            })
+            .collect()
+    }
 }
 
 /// The visible fraction `F(ω)` of one side, bilinear in `(θ, φ)` between cell centres.
@@ -96,8 +197,14 @@ impl FTable {
         let y = phi * np as f32 / TAU - 0.5;
         let yf = floor_fast(y);
         let fy = y - yf;
-        let j0 = (yf as i64).rem_euclid(np as i64) as usize;
-        let j1 = (j0 + 1) % np;
+        // y ∈ [−½, n_φ − ½], so ⌊y⌋ ∈ [−1, n_φ − 1]: wrap by comparison (an integer division
+        // here was a sixth of the lookup). NaN casts to 0.
+        let j0 = if yf < 0.0 {
+            np - 1
+        } else {
+            (yf as usize).min(np - 1)
+        };
+        let j1 = if j0 + 1 == np { 0 } else { j0 + 1 };
         let at = |i: usize, j: usize| self.f[i * np + j];
         let a = at(i0, j0) + (at(i0, j1) - at(i0, j0)) * fy;
         let b = at(i1, j0) + (at(i1, j1) - at(i1, j0)) * fy;
@@ -162,10 +269,9 @@ impl super::Cloth {
     pub fn lets_light_through(&self) -> bool {
         self.maps.levels.iter().any(|lv| {
             lv.front.iter().chain(&lv.back).any(|t| {
-                if t.gap {
+                let Some(mut p) = t.params(&self.maps.looks) else {
                     return true;
-                }
-                let mut p = t.params;
+                };
                 self.overrides.apply(&mut p);
                 let p = p.sanitized();
                 p.coverage < 1.0
@@ -234,6 +340,8 @@ pub struct ClothMaps {
     pub tile_mm: [f32; 2],
     /// Level `L` has `N / 2^L` texels per side ([`clothc_bundle::Maps::level`]).
     pub levels: Vec<Level>,
+    /// The distinct yarn appearances the texels of every level index ([`Texel`]).
+    pub(crate) looks: Vec<Look>,
     /// The compiled bundle's directory (empty for maps built in memory).
     pub bundle: PathBuf,
     /// The precompute bundles supplied, by level (empty: no shadowing data).
@@ -247,12 +355,13 @@ impl ClothMaps {
     /// Converts the maps of a (validated) bundle, with every mip level and no shadowing data.
     pub fn new(name: &str, maps: &Maps) -> ClothMaps {
         let mut levels = Vec::new();
+        let mut palette = Palette::default();
         let mut m = maps.clone();
         loop {
             levels.push(Level {
                 resolution: m.resolution,
-                front: side_texels(&m.front),
-                back: side_texels(&m.back),
+                front: palette.side_texels(&m.front),
+                back: palette.side_texels(&m.back),
                 shadowing: None,
             });
             match m.downsampled() {
@@ -265,6 +374,7 @@ impl ClothMaps {
             resolution: maps.resolution,
             tile_mm: maps.tile_mm,
             levels,
+            looks: palette.looks,
             bundle: PathBuf::new(),
             precompute: BTreeMap::new(),
             finest_shadowed: 0,
@@ -310,14 +420,16 @@ impl ClothMaps {
         }
 
         cm.finest_shadowed = *pre.keys().next().expect("not empty") as usize;
-        for (l, level) in cm.levels.iter_mut().enumerate() {
+        // Levels finer than the finest supplied one are never read with shadowing on
+        // (`Cloth::level`): they get no shadowing data.
+        for (l, level) in cm.levels.iter_mut().enumerate().skip(cm.finest_shadowed) {
             let l = l as u32;
             let (&pl, p) = pre
                 .iter()
                 .min_by_key(|(&k, _)| (k.abs_diff(l), k))
                 .expect("not empty");
             let (n, np) = (level.resolution as usize, p.resolution as usize);
-            let lobes = (0..n * n)
+            let lobes: Vec<[Asg; 2]> = (0..n * n)
                 .map(|k| {
                     let (i, j) = (k % n, k / n);
                     // The precompute texel under this texel's centre (the same when n == np).
@@ -350,12 +462,12 @@ impl ClothMaps {
 
     /// Whether shadowing data were supplied.
     pub fn has_shadowing(&self) -> bool {
-        self.levels[0].shadowing.is_some()
+        self.levels[self.finest_shadowed].shadowing.is_some()
     }
 
     /// `[front, back]`: the sides the shadowing data cover (none without them).
     pub fn shadowed_sides(&self) -> [bool; 2] {
-        self.levels[0]
+        self.levels[self.finest_shadowed]
             .shadowing
             .as_ref()
             .map_or([false; 2], |s| s.has)
@@ -368,5 +480,82 @@ impl ClothMaps {
             .filter_map(|l| l.shadowing.as_ref())
             .map(|s| s.missing_side_hits())
             .sum()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Two yarns (two appearances) with a per-texel frame and coverage, and gaps: every texel
+    /// of every level reads back its maps' sanitised parameters bit for bit, and the palette
+    /// holds each distinct appearance once.
+    #[test]
+    fn texels_read_back_their_maps_exactly() {
+        let n = 8u32;
+        let len = (n * n) as usize;
+        let side = |flip: f32| {
+            let mut s = SideMaps::new(len);
+            for k in 0..len {
+                let a = k as f32 * 0.37;
+                s.tangent[k] = [a.cos(), a.sin(), 0.1 * flip];
+                s.normal[k] = [0.05 * a.sin(), 0.0, flip];
+                s.coverage[k] = 0.5 + (k % 5) as f32 * 0.1;
+                s.id[k] = if k % 7 == 3 { 0 } else { 1 + (k / 32) as u32 };
+                let yarn = k / 32;
+                s.k_rs[k] = [0.1 + 0.2 * yarn as f32, 0.2, 0.3];
+                s.k_rd[k] = [0.4, 0.5 - 0.1 * yarn as f32, 0.6];
+                s.k_ts[k] = [0.05; 3];
+                s.k_td[k] = [0.2, 0.1, 0.3 * yarn as f32];
+                s.params[k] = [0.2 + 0.1 * yarn as f32, 2.0, 0.7];
+            }
+            s
+        };
+        let maps = Maps {
+            resolution: n,
+            tile_mm: [2.0, 2.0],
+            front: side(1.0),
+            back: side(-1.0),
+        };
+        let cm = ClothMaps::new("t", &maps);
+        let mut m = maps.clone();
+        for (l, level) in cm.levels.iter().enumerate() {
+            for (texels, s) in [(&level.front, &m.front), (&level.back, &m.back)] {
+                for (k, t) in texels.iter().enumerate() {
+                    let [sigma, thickness, w] = s.params[k];
+                    let v = |a: [f32; 3]| Vec3::from_array(a);
+                    let want = ClothParams {
+                        tangent: v(s.tangent[k]),
+                        normal: v(s.normal[k]),
+                        sigma,
+                        thickness,
+                        w,
+                        k_rs: v(s.k_rs[k]),
+                        k_rd: v(s.k_rd[k]),
+                        k_ts: v(s.k_ts[k]),
+                        k_td: v(s.k_td[k]),
+                        coverage: s.coverage[k],
+                    }
+                    .sanitized();
+                    let gap = s.id[k] == 0 || s.coverage[k] <= 0.0;
+                    match t.params(&cm.looks) {
+                        None => assert!(gap, "level {l} texel {k}: a gap where there is yarn"),
+                        Some(got) => {
+                            assert!(!gap, "level {l} texel {k}: yarn in a gap");
+                            assert_eq!(format!("{got:?}"), format!("{want:?}"), "level {l} {k}");
+                        }
+                    }
+                }
+            }
+            if let Some(next) = m.downsampled() {
+                m = next;
+            }
+        }
+        let mut bits: Vec<_> = cm.looks.iter().map(Look::bits).collect();
+        let count = bits.len();
+        bits.sort_unstable();
+        bits.dedup();
+        assert_eq!(bits.len(), count, "each appearance once");
+        assert!(std::mem::size_of::<Texel>() == 32 && std::mem::align_of::<Texel>() == 32);
     }
 }

@@ -64,9 +64,10 @@
 //! coarsest level. Precompute data of level `L` come from the bundle of that level; when it
 //! was not supplied the nearest supplied level is used (its lobes point-sampled at the level's
 //! texel centres, its `F` table as it is) and a warning is printed once per level; levels finer
-//! than the finest supplied one are not used at all (that one serves them). Shadow rays
-//! carry no footprint and use the finest level (level 0, or with shadowing the finest
-//! supplied one).
+//! than the finest supplied one are not used at all (that one serves them). A shadow ray
+//! carries the footprint a BSDF sample from its receiver would (so light and BSDF sampling
+//! see the same cloth, `docs/model.md` 2.5), and chooses between the two levels by a hash of
+//! the crossing point.
 //!
 //! # Sides and frames
 //! The renderer's local shading frame *is* the cloth frame: `x` = `dP/du` made orthogonal to
@@ -181,7 +182,7 @@ impl Cloth {
     /// with probability equal to the fraction (`ctx.u_level` decides), clamped to the levels
     /// the maps have. With shadowing on, never finer than the finest level with precompute
     /// data of its own (`ClothMaps::finest_shadowed`), so maps and visibility always come from
-    /// one level; shadow rays (no footprint) thus use that level too.
+    /// one level.
     pub fn level(&self, ctx: &ShadingContext) -> usize {
         let n = self.maps.levels.len();
         if n == 1 {
@@ -204,10 +205,7 @@ impl Cloth {
         let lv = &self.maps.levels[level];
         let k = lv.texel_index(uv * self.repeat);
         let t = if front { lv.front[k] } else { lv.back[k] };
-        if t.gap {
-            return None;
-        }
-        let mut p = t.params;
+        let mut p = t.params(&self.maps.looks)?;
         self.overrides.apply(&mut p);
         Some(p)
     }
@@ -224,12 +222,11 @@ impl Cloth {
         let lv = &self.maps.levels[level];
         let k = lv.texel_index(ctx.uv * self.repeat);
         let t = if ctx.front { &lv.front[k] } else { &lv.back[k] };
-        let params = (!t.gap).then(|| {
+        let params = t.params(&self.maps.looks).map(|mut p| {
             // The texels are sanitised at load; only overridden ones need it again.
             if self.overrides.is_empty() {
-                ClothBsdf::from_sanitized(&t.params)
+                ClothBsdf::from_sanitized(&p)
             } else {
-                let mut p = t.params;
                 self.overrides.apply(&mut p);
                 ClothBsdf::new(&p)
             }
@@ -272,6 +269,23 @@ impl Cloth {
         let wo = ctx.frame.to_local(ctx.wo);
         let (b, m) = self.lookup(ctx, wo);
         b.map(|b| ClothSurface::new(b, m.weight, m.vis, wo))
+    }
+
+    /// [`Cloth::surface`] and the straight-through split of [`ClothSurface::pass`] from one
+    /// lookup: `(surface, weight, probability)`. In a gap there is no surface and the path
+    /// passes with probability 1 and weight `m V(x, −wo)` (as [`Cloth::pass_through`]).
+    #[inline]
+    pub fn shade(&self, ctx: &ShadingContext) -> (Option<ClothSurface>, f32, f32) {
+        let wo = ctx.frame.to_local(ctx.wo);
+        let (b, m) = self.lookup(ctx, wo);
+        match b {
+            Some(b) => {
+                let s = ClothSurface::new(b, m.weight, m.vis, wo);
+                let (w, p) = s.pass(wo);
+                (Some(s), w, p)
+            }
+            None => (None, m.weight * 1.0 * visibility(&m.vis, -wo), 1.0),
+        }
     }
 
     /// The micro BSDF at a hit (level from the footprint), or `None` in a gap.
