@@ -102,6 +102,18 @@ fn a_bundle_renders_in_the_swatch_scene() {
     assert!(out.contains("precompute cloth"), "{out}");
     // The scene it used is there to read.
     assert!(d.join("out/cache/scenes/swatch-back.ron").is_file());
+    // A bundle's output is a directory: an image file name is refused, nothing written.
+    let o = clothc(
+        d,
+        &["render", "twill.bundle", "--spp", "1", "-o", "swatch.exr"],
+    );
+    let (_, err) = text(&o);
+    assert_eq!(o.status.code(), Some(1), "{err}");
+    assert!(
+        err.contains("-o swatch.exr") && err.contains("directory"),
+        "{err}"
+    );
+    assert!(!d.join("swatch.exr").exists());
     // --lighting belongs to bundles.
     std::fs::write(d.join("scene.ron"), SCENE).unwrap();
     let o = clothc(d, &["render", "scene.ron", "--lighting", "front"]);

@@ -369,12 +369,21 @@ pub fn run_spec(
         };
         let (compiled, maps) =
             clothc_bundle::read_map_bundle(&dir).map_err(|e| Error::Bundle(crate::chain(&e)))?;
-        let transmits = maps
-            .front
-            .k_ts
-            .iter()
-            .chain(&maps.front.k_td)
-            .any(|k| k.iter().any(|&x| x > 0.0));
+        // A transmitting lobe on either side, after the material's overrides.
+        let over = match &desc.materials[material] {
+            MaterialDesc::Cloth { overrides, .. } => overrides.clone(),
+            _ => Default::default(),
+        };
+        let lobe = |o: Option<(f32, f32, f32)>,
+                    map: fn(&clothc_bundle::SideMaps) -> &[[f32; 3]]| {
+            match o {
+                Some((r, g, b)) => r > 0.0 || g > 0.0 || b > 0.0,
+                None => [&maps.front, &maps.back]
+                    .iter()
+                    .any(|s| map(s).iter().any(|k| k.iter().any(|&x| x > 0.0))),
+            }
+        };
+        let transmits = lobe(over.k_ts, |s| &s.k_ts) || lobe(over.k_td, |s| &s.k_td);
         let gaps = 1.0
             - maps.front.coverage.iter().map(|&c| c as f64).sum::<f64>()
                 / maps.front.coverage.len().max(1) as f64;

@@ -197,12 +197,14 @@ fn cloth_levels_follow_the_footprint() {
             &format!(
                 r#"Scene(camera: (from: (0, 0, {z}), to: (0, 0, 0), fov: 30, fov_axis: X),
             film: (width: 8, height: 8, spp: 1),
-            materials: {{ "c": Cloth(bundle: "plain.bundle", repeat: (4, 4)), "d": Diffuse(albedo: Rgb(0.5, 0.5, 0.5)) }},
+            materials: {{ "c": Cloth(bundle: "plain.bundle", repeat: (800, 800)), "d": Diffuse(albedo: Rgb(0.5, 0.5, 0.5)) }},
             shapes: [ (shape: Rectangle(width: 200, height: 200), material: "c") ])"#
             ),
         );
         s.cloth_levels(w, w)
     };
+    // 25 cm tiles of 32 texels (7.8 mm each): a pixel is 1 mm wide 1 m away at 512 px, and
+    // 17 cm wide 20 m away at 64 px (about 21 texels: level 4).
     let near = at(1.0, 512)["c"];
     let far = at(20.0, 64)["c"];
     assert_eq!(near.0, 0, "close up at 512 px: level 0 ({near:?})");

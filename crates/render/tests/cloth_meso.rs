@@ -183,7 +183,9 @@ fn white_furnace_with_shadowing() {
     let dir = tempfile::tempdir().unwrap();
     for p in ["plain.ron", "sheer-plain.ron"] {
         let b = compile(p, dir.path());
-        precompute_level(&b, 0);
+        for level in 0..=5 {
+            precompute_level(&b, level);
+        }
     }
     let s = scene_at(
         dir.path(),

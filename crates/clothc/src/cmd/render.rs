@@ -36,8 +36,9 @@ pub struct Args {
     /// Bundle only: render with visibility and A_G off (V ≡ 1, A_G ≡ 1).
     #[arg(long)]
     pub no_shadowing: bool,
-    /// Output EXR path; the PNG preview is written beside it with a `.png` extension.
-    /// Default: `out/<scene name>.exr`.
+    /// Scene file: the output EXR path, with the PNG preview beside it (default
+    /// `out/<scene name>.exr`). Bundle: the output directory, which gets image.exr, image.png,
+    /// the model report and the timings (default `out/<bundle name>-swatch-<lighting>/`).
     #[arg(short, long)]
     pub out: Option<PathBuf>,
     /// Samples per pixel (overrides the scene's `film.spp`).
@@ -81,6 +82,16 @@ fn output_paths(a: &Args) -> (PathBuf, PathBuf) {
 }
 
 fn run_bundle(a: Args) -> Result<(), CliError> {
+    if let Some(out) = a.out.as_deref().filter(|o| {
+        o.extension()
+            .is_some_and(|e| e.eq_ignore_ascii_case("exr") || e.eq_ignore_ascii_case("png"))
+    }) {
+        return Err(CliError(format!(
+            "-o {}: rendering a bundle writes a directory (image.exr, image.png, report.txt, \
+             timings); give a directory name such as `-o out/my-swatch`",
+            out.display()
+        )));
+    }
     let o = clothc_pipeline::swatch::SwatchOptions {
         lighting: a
             .lighting

@@ -48,6 +48,9 @@ impl Mesh {
         }
         if self.tangents.len() != n {
             self.tangents = vec![Vec3::ZERO; n];
+            // The mean of the adjacent triangles' dp/du (its length matters: it is the
+            // world size of one UV unit, which the cloth's level choice reads).
+            let mut count = vec![0u32; n];
             for t in &self.indices {
                 let [a, b, c] = t.map(|i| self.positions[i as usize]);
                 let [ua, ub, uc] = t.map(|i| self.uvs[i as usize]);
@@ -57,7 +60,13 @@ impl Mesh {
                     let dpdu = ((b - a) * d2.y - (c - a) * d1.y) / det;
                     for &i in t {
                         self.tangents[i as usize] += dpdu;
+                        count[i as usize] += 1;
                     }
+                }
+            }
+            for (tg, &k) in self.tangents.iter_mut().zip(&count) {
+                if k > 1 {
+                    *tg /= k as f32;
                 }
             }
             for (tg, nr) in self.tangents.iter_mut().zip(&self.normals) {
@@ -114,6 +123,22 @@ impl Mesh {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// Derived tangents are `dp/du` with its length: the mean over the adjacent triangles.
+    #[test]
+    fn derived_tangents_are_dp_du() {
+        // A 3 × 1 quad of two triangles over the unit UV square: dp/du = 3 x everywhere.
+        let mut m = Mesh {
+            positions: vec![Vec3::ZERO, Vec3::X * 3.0, Vec3::new(3.0, 1.0, 0.0), Vec3::Y],
+            uvs: vec![Vec2::ZERO, Vec2::X, Vec2::ONE, Vec2::Y],
+            indices: vec![[0, 1, 2], [0, 2, 3]],
+            ..Default::default()
+        };
+        m.complete();
+        for t in &m.tangents {
+            assert!((*t - Vec3::X * 3.0).length() < 1e-5, "{t}");
+        }
+    }
 
     #[test]
     fn complete_and_mirror_keep_front_side() {

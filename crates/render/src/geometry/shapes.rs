@@ -1,6 +1,9 @@
 //! Procedural shapes tessellated into meshes in their local frame (axis `+z`).
-//! Curved shapes carry analytic normals and tangents (`dp/du`), so the shading
-//! is smooth even at modest segment counts.
+//! Curved shapes carry analytic normals and tangents, so the shading is smooth even at
+//! modest segment counts. A vertex tangent is `dp/du` itself, with its length (world units
+//! per UV unit): the cloth material picks its mip level from it (`Cloth::level_f`), so a
+//! unit vector would misjudge the texel size by the shape's size. Where `dp/du` vanishes (a
+//! sphere's poles, a cone's apex) it keeps its direction at a length of `1e-4` of the size.
 
 use super::mesh::Mesh;
 use glam::{Vec2, Vec3};
@@ -50,7 +53,7 @@ pub fn rectangle(width: f32, height: f32) -> Mesh {
         (
             Vec3::new((u - 0.5) * width, (v - 0.5) * height, 0.0),
             Vec3::Z,
-            Vec3::X,
+            Vec3::X * width,
         )
     })
 }
@@ -64,7 +67,7 @@ pub fn disc(radius: f32, segments: u32) -> Mesh {
         (
             Vec3::new(u * radius * c, u * radius * s, 0.0),
             Vec3::Z,
-            Vec3::new(c, s, 0.0),
+            Vec3::new(c, s, 0.0) * radius,
         )
     })
 }
@@ -77,7 +80,8 @@ pub fn sphere(radius: f32, segments: u32) -> Mesh {
         let (sp, cp) = phi.sin_cos();
         let (st, ct) = theta.sin_cos();
         let n = Vec3::new(st * cp, st * sp, ct);
-        (n * radius, n, Vec3::new(-sp, cp, 0.0))
+        let len = TAU * radius * st.max(1e-4);
+        (n * radius, n, Vec3::new(-sp, cp, 0.0) * len)
     })
 }
 
@@ -92,7 +96,7 @@ pub fn cone(radius0: f32, radius1: f32, height: f32, segments: u32) -> Mesh {
         (
             Vec3::new(r * cp, r * sp, v * height),
             n,
-            Vec3::new(-sp, cp, 0.0),
+            Vec3::new(-sp, cp, 0.0) * (TAU * r.max(1e-4 * radius0.max(radius1))),
         )
     })
 }
@@ -119,7 +123,7 @@ pub fn cuboid(size: Vec3) -> Mesh {
                 (
                     n * h[axis] + ua * (u - 0.5) * su + va * (v - 0.5) * sv,
                     n,
-                    ua,
+                    ua * su,
                 )
             });
             out.append(&face);
@@ -143,6 +147,30 @@ mod tests {
         }
     }
 
+    /// Along every triangle edge of constant `v`, the chord `Δp / Δu` matches the mean of
+    /// the two vertices' tangents in length and direction (up to the chord's sag).
+    fn tangents_are_dp_du(m: &Mesh) {
+        let mut edges = 0;
+        for t in &m.indices {
+            for (a, b) in [(t[0], t[1]), (t[1], t[2]), (t[2], t[0])] {
+                let (a, b) = (a as usize, b as usize);
+                let (ua, ub) = (m.uvs[a], m.uvs[b]);
+                if ua.y != ub.y || ua.x == ub.x {
+                    continue;
+                }
+                edges += 1;
+                let chord = (m.positions[b] - m.positions[a]) / (ub.x - ua.x);
+                let mean = (m.tangents[a] + m.tangents[b]) * 0.5;
+                let tol = 1e-3 * chord.length().max(mean.length()) + 1e-5;
+                assert!(
+                    (mean - chord).length() < tol,
+                    "tangent {mean} vs dp/du {chord}"
+                );
+            }
+        }
+        assert!(edges > 0);
+    }
+
     #[test]
     fn areas_and_orientation() {
         let r = rectangle(2.0, 3.0);
@@ -164,6 +192,9 @@ mod tests {
         let b = cuboid(Vec3::new(1.0, 2.0, 3.0));
         assert!((b.area() - 2.0 * (2.0 + 3.0 + 6.0)).abs() < 1e-4);
         faces_agree_with_normals(&b);
+        for m in [&r, &d, &s, &c, &k, &b] {
+            tangents_are_dp_du(m);
+        }
         for p in &b.positions {
             assert!(p.x.abs() <= 0.5 + 1e-6 && p.y.abs() <= 1.0 + 1e-6 && p.z.abs() <= 1.5 + 1e-6);
         }
