@@ -405,3 +405,39 @@ pub fn radiance(
     }
     l
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Shadow rays choose their cloth level by `level_choice` of the crossing: over the
+    /// crossings of a render (points on a surface, near one another) it must be spread evenly
+    /// over `[0, 1)`, or the coarser level would be taken too often or too rarely.
+    #[test]
+    fn level_choice_is_even_over_nearby_points() {
+        let mut bins = [0u32; 16];
+        let n = 256;
+        for i in 0..n {
+            for j in 0..n {
+                // A 1 cm patch of a plane at an angle, sampled on a fine grid.
+                let p = Vec3::new(0.3 + i as f32 * 4e-5, 0.8, -0.2 + j as f32 * 4e-5)
+                    + Vec3::new(0.0, 1e-5, 0.0) * (i + j) as f32;
+                let u = level_choice(p);
+                assert!((0.0..1.0).contains(&u), "{u}");
+                bins[(u * 16.0) as usize] += 1;
+            }
+        }
+        let expect = (n * n / 16) as f32;
+        for (k, &b) in bins.iter().enumerate() {
+            // 4096 expected per bin; 5 standard deviations is about 320.
+            assert!(
+                (b as f32 - expect).abs() < 320.0,
+                "bin {k}: {b} of {expect}"
+            );
+        }
+        assert_eq!(
+            level_choice(Vec3::new(0.1, 0.2, 0.3)),
+            level_choice(Vec3::new(0.1, 0.2, 0.3))
+        );
+    }
+}

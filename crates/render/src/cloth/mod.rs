@@ -284,7 +284,7 @@ impl Cloth {
                 let (w, p) = s.pass(wo);
                 (Some(s), w, p)
             }
-            None => (None, m.weight * 1.0 * visibility(&m.vis, -wo), 1.0),
+            None => (None, m.weight * visibility(&m.vis, -wo), 1.0),
         }
     }
 
