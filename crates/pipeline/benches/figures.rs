@@ -8,9 +8,11 @@
 //! CLOTHC_BENCH_SPP=16 cargo bench -p clothc-pipeline --bench figures   # a quick look
 //! CLOTHC_BENCH_ONLY=lamp cargo bench -p clothc-pipeline --bench figures
 //! CLOTHC_BENCH_RATIOS_ONLY=1 cargo bench -p clothc-pipeline --bench figures  # cloth/diffuse only
+//! CLOTHC_BENCH_ROUNDS=5 CLOTHC_BENCH_RATIOS_ONLY=1 cargo bench -p clothc-pipeline --bench figures
 //! ```
 //! Prints a markdown table for `docs/benchmarks.md`. One run per figure (each takes a minute
-//! or more); the cloth/diffuse ratio is measured in the same process, back to back.
+//! or more); the cloth/diffuse ratio is measured in the same process, back to back, in
+//! `CLOTHC_BENCH_ROUNDS` rounds (default 1), with the median of the per-round ratios.
 
 use clothc_pipeline::{run_pipeline, RunOptions};
 use std::path::{Path, PathBuf};
@@ -138,8 +140,48 @@ fn cloth_vs_diffuse(
         .join("pipelines/scenes")
         .join(format!(".bench-diffuse-{name}-{}.ron", std::process::id()));
     std::fs::write(&dscene, replaced).unwrap();
+    // Rounds of cloth then diffuse; on this noisy 2-core machine the median of the per-round
+    // ratios is the figure to quote.
+    let rounds: usize = std::env::var("CLOTHC_BENCH_ROUNDS")
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(1)
+        .max(1);
+    let mut ratios = Vec::new();
+    for round in 0..rounds {
+        let secs = cloth_then_diffuse(name, &dscene, spp, &tmp.join(format!("r{round}")));
+        println!();
+        println!("| {name} material | render |");
+        println!("| --- | --- |");
+        for (l, s) in &secs {
+            println!("| {l} | {s:.2} s |");
+        }
+        let r = secs[0].1 / secs[1].1;
+        println!("{name}: cloth / diffuse = {r:.2}");
+        ratios.push(r);
+    }
+    let _ = std::fs::remove_file(&dscene);
+    if rounds > 1 {
+        ratios.sort_by(f64::total_cmp);
+        println!(
+            "{name}: median of {rounds} per-round ratios = {:.2} (range {:.2}–{:.2})",
+            ratios[rounds / 2],
+            ratios[0],
+            ratios[rounds - 1]
+        );
+    }
+}
+
+/// One round of [`cloth_vs_diffuse`]: the render seconds of the cloth and of the diffuse
+/// scene, each in a fresh cache under `tmp`.
+fn cloth_then_diffuse(
+    name: &str,
+    dscene: &Path,
+    spp: Option<u32>,
+    tmp: &Path,
+) -> Vec<(&'static str, f64)> {
     let mut secs = Vec::new();
-    for (label, sc) in [("cloth", None), ("diffuse", Some(dscene.as_path()))] {
+    for (label, sc) in [("cloth", None), ("diffuse", Some(dscene))] {
         let p = temp_pipeline(name, &tmp.join(format!("{name}-{label}")), spp, sc);
         let body = std::fs::read_to_string(&p).unwrap();
         if sc.is_some() {
@@ -156,12 +198,5 @@ fn cloth_vs_diffuse(
         let _ = std::fs::remove_file(&p);
         secs.push((label, render.seconds.unwrap_or(f64::NAN)));
     }
-    let _ = std::fs::remove_file(&dscene);
-    println!();
-    println!("| {name} material | render |");
-    println!("| --- | --- |");
-    for (l, s) in &secs {
-        println!("| {l} | {s:.2} s |");
-    }
-    println!("{name}: cloth / diffuse = {:.2}", secs[0].1 / secs[1].1);
+    secs
 }
