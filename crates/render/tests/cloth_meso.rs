@@ -403,3 +403,55 @@ fn light_through_a_canopy_agrees_across_strategies() {
         .collect();
     assert_strategies_agree(&outs, "floor under a cloth canopy", 0.01);
 }
+
+/// `Material::shade` (one texel lookup per vertex) gives exactly what `bsdf` and `pass_split`
+/// give apart: the same surface, straight-through weight and probability, on yarn and in
+/// gaps, both sides, at several levels, with shadowing on; and for a diffuse material with
+/// partial coverage.
+#[test]
+fn shade_is_bsdf_and_pass_split_in_one() {
+    let dir = tempfile::tempdir().unwrap();
+    let b = compile("sheer-plain.ron", dir.path());
+    for level in 0..=5 {
+        precompute_level(&b, level);
+    }
+    let s = scene_at(
+        dir.path(),
+        r#"Scene(camera: (from: (0, 0, 3), to: (0, 0, 0), fov: 40, fov_axis: X),
+            film: (width: 4, height: 4, spp: 1),
+            materials: {
+                "c": Cloth(bundle: "sheer-plain.bundle", precompute: "sheer-plain.pre", repeat: (3, 2)),
+                "d": Diffuse(albedo: Rgb(0.5, 0.5, 0.5), coverage: 0.7),
+            })"#,
+    );
+    let dirs = sphere_dirs(6, 12);
+    let (mut gaps, mut yarn) = (0, 0);
+    for mat in &s.materials {
+        for i in 0..24 {
+            for j in 0..24 {
+                let uv = Vec2::new((i as f32 + 0.3) / 24.0, (j as f32 + 0.6) / 24.0);
+                for &wo in dirs.iter().step_by(7) {
+                    let mut cx = ctx_at(uv, wo);
+                    cx.footprint = (i % 4) as f32 * 0.02;
+                    cx.u_level = (j % 3) as f32 / 3.0;
+                    let (got, tr, p) = mat.shade(&cx);
+                    let want = mat.bsdf(&cx);
+                    let (want_tr, want_p) = mat.pass_split(&cx, &want, wo);
+                    assert_eq!((tr, p), (want_tr, want_p), "pass split at {uv} {wo}");
+                    match (&got, &want) {
+                        (None, None) => gaps += 1,
+                        (Some(g), Some(w)) => {
+                            yarn += 1;
+                            for &wi in dirs.iter().step_by(5) {
+                                assert_eq!(g.f(wo, wi), w.f(wo, wi), "f at {uv} {wo} {wi}");
+                                assert_eq!(g.pdf(wo, wi), w.pdf(wo, wi), "pdf at {uv} {wo} {wi}");
+                            }
+                        }
+                        _ => panic!("a surface on one side only at {uv} {wo}"),
+                    }
+                }
+            }
+        }
+    }
+    assert!(gaps > 0 && yarn > 0, "gaps {gaps}, yarn {yarn}");
+}
