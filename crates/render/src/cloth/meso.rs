@@ -221,6 +221,15 @@ pub(crate) struct Meso {
     pub(crate) vis: Option<[Asg; 2]>,
 }
 
+impl Meso {
+    /// The straight-through weight `m · tau · V(x, −wo)` of light crossing the texel along
+    /// `−wo`, with `tau` its unscattered share (1 in a gap).
+    #[inline]
+    pub(crate) fn straight_through(&self, tau: f32, wo: Vec3) -> f32 {
+        self.weight * tau * visibility(&self.vis, -wo)
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

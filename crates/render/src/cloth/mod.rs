@@ -284,7 +284,7 @@ impl Cloth {
                 let (w, p) = s.pass(wo);
                 (Some(s), w, p)
             }
-            None => (None, m.weight * visibility(&m.vis, -wo), 1.0),
+            None => (None, m.straight_through(1.0, wo), 1.0),
         }
     }
 
@@ -303,7 +303,6 @@ impl Cloth {
             None => 1.0,
             Some(b) => b.delta_transmittance(wo),
         };
-        let v = visibility(&m.vis, -wo);
-        m.weight * tau * v
+        m.straight_through(tau, wo)
     }
 }
