@@ -182,10 +182,7 @@ fn woven_meso_bsdf_conserves_energy_through_eval_and_sampling() {
 fn white_furnace_with_shadowing() {
     let dir = tempfile::tempdir().unwrap();
     for p in ["plain.ron", "sheer-plain.ron"] {
-        let b = compile(p, dir.path());
-        for level in 0..=5 {
-            precompute_level(&b, level);
-        }
+        compile_with_every_level(p, dir.path());
     }
     let s = scene_at(
         dir.path(),
@@ -371,10 +368,7 @@ fn shadowed_cloth_renders_identical_bytes_at_any_thread_count() {
 #[test]
 fn light_through_a_canopy_agrees_across_strategies() {
     let dir = tempfile::tempdir().unwrap();
-    let b = compile("sheer-plain.ron", dir.path());
-    for level in 0..=5 {
-        precompute_level(&b, level);
-    }
+    compile_with_every_level("sheer-plain.ron", dir.path());
     let text = |strategy: &str| {
         format!(
             r#"Scene(
@@ -397,11 +391,7 @@ fn light_through_a_canopy_agrees_across_strategies() {
     )"#
         )
     };
-    let outs: Vec<_> = ["Mis", "Bsdf", "Light"]
-        .iter()
-        .map(|st| run(&scene_at(dir.path(), &text(st)), 2))
-        .collect();
-    assert_strategies_agree(&outs, "floor under a cloth canopy", 0.01);
+    assert_strategies_agree_in(dir.path(), text, "floor under a cloth canopy");
 }
 
 /// `Material::shade` (one texel lookup per vertex) gives exactly what `bsdf` and `pass_split`
@@ -411,10 +401,7 @@ fn light_through_a_canopy_agrees_across_strategies() {
 #[test]
 fn shade_is_bsdf_and_pass_split_in_one() {
     let dir = tempfile::tempdir().unwrap();
-    let b = compile("sheer-plain.ron", dir.path());
-    for level in 0..=5 {
-        precompute_level(&b, level);
-    }
+    compile_with_every_level("sheer-plain.ron", dir.path());
     let s = scene_at(
         dir.path(),
         r#"Scene(camera: (from: (0, 0, 3), to: (0, 0, 0), fov: 40, fov_axis: X),

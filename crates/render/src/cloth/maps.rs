@@ -114,25 +114,32 @@ struct Palette {
     index: HashMap<[u32; 15], u32>,
 }
 
+/// Texel `k`'s parameters as the maps hold them (not yet sanitised), and whether it is a gap
+/// (`id = 0` or `coverage = 0`).
+fn map_params(s: &SideMaps, k: usize) -> (ClothParams, bool) {
+    let [sigma, thickness, w] = s.params[k];
+    let p = ClothParams {
+        tangent: v3(s.tangent[k]),
+        normal: v3(s.normal[k]),
+        sigma,
+        thickness,
+        w,
+        k_rs: v3(s.k_rs[k]),
+        k_rd: v3(s.k_rd[k]),
+        k_ts: v3(s.k_ts[k]),
+        k_td: v3(s.k_td[k]),
+        coverage: s.coverage[k],
+    };
+    (p, s.id[k] == 0 || s.coverage[k] <= 0.0)
+}
+
 impl Palette {
     fn side_texels(&mut self, s: &SideMaps) -> Vec<Texel> {
         (0..s.len())
             .map(|k| {
-                let [sigma, thickness, w] = s.params[k];
-                let p = ClothParams {
-                    tangent: v3(s.tangent[k]),
-                    normal: v3(s.normal[k]),
-                    sigma,
-                    thickness,
-                    w,
-                    k_rs: v3(s.k_rs[k]),
-                    k_rd: v3(s.k_rd[k]),
-                    k_ts: v3(s.k_ts[k]),
-                    k_td: v3(s.k_td[k]),
-                    coverage: s.coverage[k],
-                }
-                .sanitized();
-                let look = if s.id[k] == 0 || s.coverage[k] <= 0.0 {
+                let (p, gap) = map_params(s, k);
+                let p = p.sanitized();
+                let look = if gap {
                     GAP
                 } else {
                     let l = Look::of(&p);
@@ -522,22 +529,8 @@ mod tests {
         for (l, level) in cm.levels.iter().enumerate() {
             for (texels, s) in [(&level.front, &m.front), (&level.back, &m.back)] {
                 for (k, t) in texels.iter().enumerate() {
-                    let [sigma, thickness, w] = s.params[k];
-                    let v = |a: [f32; 3]| Vec3::from_array(a);
-                    let want = ClothParams {
-                        tangent: v(s.tangent[k]),
-                        normal: v(s.normal[k]),
-                        sigma,
-                        thickness,
-                        w,
-                        k_rs: v(s.k_rs[k]),
-                        k_rd: v(s.k_rd[k]),
-                        k_ts: v(s.k_ts[k]),
-                        k_td: v(s.k_td[k]),
-                        coverage: s.coverage[k],
-                    }
-                    .sanitized();
-                    let gap = s.id[k] == 0 || s.coverage[k] <= 0.0;
+                    let (want, gap) = map_params(s, k);
+                    let want = want.sanitized();
                     match t.params(&cm.looks) {
                         None => assert!(gap, "level {l} texel {k}: a gap where there is yarn"),
                         Some(got) => {

@@ -169,3 +169,13 @@ pub fn precompute_level(bundle: &Path, level: u32) -> PathBuf {
     };
     precompute_to(bundle, level, &dest)
 }
+
+/// Compiles a library pattern at 32 × 32 texels into `dir/NAME.bundle` and precomputes every
+/// level of it (0 to 5) beside it, so no level borrows another's data.
+pub fn compile_with_every_level(pattern: &str, dir: &Path) -> PathBuf {
+    let b = compile(pattern, dir);
+    for level in 0..=5 {
+        precompute_level(&b, level);
+    }
+    b
+}
