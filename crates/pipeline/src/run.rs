@@ -35,7 +35,7 @@ use crate::outputs::{read_seconds, render_key, write_seconds, write_text};
 use crate::report::{model_report, timings_table};
 use crate::spec::{self, ClothModel, PipelineSpec};
 use crate::Error;
-use clothc_render::scene::desc::MaterialDesc;
+use clothc_render::scene::desc::{ClothModelDesc, MaterialDesc};
 use clothc_render::scene::{ClothSource, Scene};
 use clothc_render::{render, RenderOptions};
 use std::collections::{BTreeMap, HashMap};
@@ -191,12 +191,15 @@ pub(crate) fn unread_parts(m: &MaterialDesc, shadowing: Option<bool>) -> Vec<Str
     let MaterialDesc::Cloth {
         overrides: o,
         shadowing: scene_shadowing,
+        model,
         ..
     } = m
     else {
         return Vec::new();
     };
-    let shadowing = shadowing.or(*scene_shadowing).unwrap_or(true);
+    // The explicit reference traces the heights itself.
+    let explicit = *model == Some(ClothModelDesc::Explicit);
+    let shadowing = shadowing.or(*scene_shadowing).unwrap_or(true) || explicit;
     let unread = |q: &str| match q {
         "ply" => true,
         "height" => !shadowing,
@@ -389,9 +392,11 @@ pub fn run_spec(
         let gaps = 1.0
             - maps.front.coverage.iter().map(|&c| c as f64).sum::<f64>()
                 / maps.front.coverage.len().max(1) as f64;
-        let scene_shadowing = match &desc.materials[material] {
-            MaterialDesc::Cloth { shadowing, .. } => *shadowing,
-            _ => None,
+        let (scene_shadowing, explicit) = match &desc.materials[material] {
+            MaterialDesc::Cloth {
+                shadowing, model, ..
+            } => (*shadowing, *model == Some(ClothModelDesc::Explicit)),
+            _ => (None, false),
         };
         fabrics.push(Fabric {
             material: material.clone(),
@@ -400,7 +405,8 @@ pub fn run_spec(
             key,
             bundle: dir,
             resolution,
-            shadowing: f.shadowing.or(scene_shadowing).unwrap_or(true),
+            // The explicit reference reads no precompute.
+            shadowing: f.shadowing.or(scene_shadowing).unwrap_or(true) && !explicit,
             transmits,
             gaps,
             precompute: None,

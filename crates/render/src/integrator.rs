@@ -29,7 +29,7 @@ use crate::camera::CameraRay;
 use crate::geometry::accel::SurfaceHit;
 use crate::light::Light;
 use crate::material::{Bsdf, Material, ShadingContext};
-use crate::math::{offset_origin, power_heuristic, Frame, Rgb};
+use crate::math::{offset_origin_by, power_heuristic, Frame, Rgb};
 use crate::sampler::Sampler;
 use crate::scene::desc::Strategy;
 use crate::scene::Scene;
@@ -46,6 +46,28 @@ fn shading_frame(h: &SurfaceHit, wo_w: Vec3) -> Frame {
         Frame::from_normal_tangent(h.ng, h.dpdu)
     } else {
         frame
+    }
+}
+
+/// The macro surface's frame at a hit: the shading frame's own, except on explicit cloth,
+/// whose facets tilt against the shape they lie on ([`ShadingContext::base`]).
+#[inline(always)]
+fn base_frame(h: &SurfaceHit, frame: Frame) -> Frame {
+    if h.base_n == h.ns {
+        frame
+    } else {
+        Frame::from_normal_tangent(h.base_n, h.dpdu)
+    }
+}
+
+/// Where a ray leaving the hit towards `wi` starts (seen from `wo`): the hit itself, or for
+/// light that crosses the surface, [`SurfaceHit::through`] (explicit cloth's other side).
+#[inline(always)]
+fn leave_point(h: &SurfaceHit, wo: Vec3, wi: Vec3) -> Vec3 {
+    if (h.ng.dot(wi) > 0.0) == (h.ng.dot(wo) > 0.0) {
+        h.p
+    } else {
+        h.through
     }
 }
 
@@ -97,8 +119,7 @@ impl RayStats {
 #[inline(always)]
 fn shadow(
     scene: &Scene,
-    p: Vec3,
-    ng: Vec3,
+    (p, ng, eps): (Vec3, Vec3, f32),
     from: u32,
     wi: Vec3,
     target: Option<Vec3>,
@@ -106,7 +127,7 @@ fn shadow(
     st: &mut RayStats,
 ) -> Rgb {
     const SHADOW_EPS: f32 = 1e-4;
-    let mut o = offset_origin(p, ng, wi);
+    let mut o = offset_origin_by(p, ng, wi, eps);
     let seg = |o: Vec3| match target {
         Some(t) => {
             let v = t - o;
@@ -173,6 +194,7 @@ fn shadow(
             return Rgb::ZERO;
         }
         let h = accel.attributes(o, d, raw, true);
+        let frame = shading_frame(&h, -d);
         let ctx = ShadingContext {
             p: h.p,
             uv: h.uv,
@@ -181,14 +203,15 @@ fn shadow(
             dpdu_len: h.dpdu.length(),
             u_level: level_choice(h.p),
             wo: -d,
-            frame: shading_frame(&h, -d),
+            frame,
+            base: base_frame(&h, frame),
         };
         tr *= mat.pass_through(&ctx, -d);
         if tr == Rgb::ZERO {
             return tr;
         }
         last = (obj, h.p, h.ng);
-        o = offset_origin(h.p, h.ng, d);
+        o = offset_origin_by(h.through, h.ng, d, h.eps);
     }
     Rgb::ZERO
 }
@@ -298,6 +321,7 @@ pub fn radiance(
             u_level,
             wo: wo_w,
             frame,
+            base: base_frame(&h, frame),
         };
         let (bsdf, tr, p_pass) = mat.shade(&ctx);
         if mat.has_pass_through() {
@@ -307,7 +331,7 @@ pub fn radiance(
                 if crossings > MAX_CROSSINGS || beta == Rgb::ZERO {
                     break;
                 }
-                o = offset_origin(h.p, h.ng, d);
+                o = offset_origin_by(h.through, h.ng, d, h.eps);
                 from = Some((h.object, h.p, h.ng));
                 continue;
             }
@@ -357,7 +381,8 @@ pub fn radiance(
                         let target = ls.dist.is_finite().then_some(ls.p);
                         // The footprint a non-delta BSDF sample from here would carry.
                         let fp = (footprint, spread.max(DIFFUSE_SPREAD));
-                        let tr = shadow(scene, h.p, h.ng, h.object, ls.wi, target, fp, st);
+                        let start = (leave_point(&h, wo_w, ls.wi), h.ng, h.eps);
+                        let tr = shadow(scene, start, h.object, ls.wi, target, fp, st);
                         if tr != Rgb::ZERO {
                             let lp = ls.pdf * sel_pdf;
                             let w = if ls.delta || cfg.strategy == Strategy::Light {
@@ -396,7 +421,7 @@ pub fn radiance(
         if !bs.delta {
             spread = spread.max(DIFFUSE_SPREAD);
         }
-        o = offset_origin(h.p, h.ng, wi_w);
+        o = offset_origin_by(leave_point(&h, wo_w, wi_w), h.ng, wi_w, h.eps);
         from = Some((h.object, h.p, h.ng));
         d = wi_w;
 

@@ -64,6 +64,9 @@ pub struct ShadingContext {
     /// The local shading frame (`+z` the front normal, `+x` along `dp/du`) the BSDF's
     /// directions are in; [`Material::pass_through`] uses it for direction-dependent weights.
     pub frame: Frame,
+    /// The frame of the macro surface (the shape itself): `frame`, except on explicit cloth,
+    /// where `frame` follows the hit facet and the maps' vectors are given in this one.
+    pub base: Frame,
 }
 
 /// A sampled direction.

@@ -182,7 +182,19 @@ pub fn power_heuristic(f: f32, g: f32) -> f32 {
 /// scaled with the magnitude of the position (avoids self-intersection).
 #[inline]
 pub fn offset_origin(p: Vec3, ng: Vec3, dir: Vec3) -> Vec3 {
-    let eps = 1e-4 * (1.0 + p.abs().max_element());
+    offset_origin_by(p, ng, dir, default_eps(p))
+}
+
+/// The offset [`offset_origin`] uses at `p`.
+#[inline]
+pub fn default_eps(p: Vec3) -> f32 {
+    1e-4 * (1.0 + p.abs().max_element())
+}
+
+/// [`offset_origin`] by a given distance `eps` (explicit cloth's texels are far smaller
+/// than the default offset).
+#[inline]
+pub fn offset_origin_by(p: Vec3, ng: Vec3, dir: Vec3, eps: f32) -> Vec3 {
     let n = if ng.dot(dir) < 0.0 { -ng } else { ng };
     p + n * eps
 }

@@ -143,6 +143,7 @@ fn ctx(uv: Vec2) -> ShadingContext {
         u_level: 0.0,
         wo: Vec3::Z,
         frame: Frame::from_normal_tangent(Vec3::Z, Vec3::X),
+        base: Frame::from_normal_tangent(Vec3::Z, Vec3::X),
     }
 }
 

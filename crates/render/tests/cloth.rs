@@ -59,6 +59,7 @@ fn ctx(uv: Vec2, front: bool) -> ShadingContext {
         u_level: 0.0,
         wo: if front { Vec3::Z } else { -Vec3::Z },
         frame: Frame::from_normal_tangent(Vec3::Z, Vec3::X),
+        base: Frame::from_normal_tangent(Vec3::Z, Vec3::X),
     }
 }
 
@@ -178,6 +179,7 @@ fn texel_mapping_follows_the_bundle_convention() {
         repeat: Vec2::new(2.0, 1.0),
         overrides: Overrides::default(),
         shadowing: false,
+        model: Default::default(),
     };
     let sigma_at = |uv: Vec2, front: bool| cloth.params_at(uv, front).map(|p| p.sigma);
     let texel = |i: usize, j: usize| 0.01 * (j * n as usize + i + 1) as f32;

@@ -42,6 +42,7 @@ fn context(cloth: &Cloth, st: Vec2, wo: Vec3, level: usize) -> ShadingContext {
         u_level: 0.0,
         wo,
         frame: Frame::from_normal_tangent(Vec3::Z, Vec3::X),
+        base: Frame::from_normal_tangent(Vec3::Z, Vec3::X),
     }
 }
 

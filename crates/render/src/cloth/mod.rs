@@ -28,6 +28,10 @@
 //!     "flat": Cloth(bundle: "x.bundle", precompute: "x.pre", shadowing: false),
 //!     // No bundle: a pipeline supplies it (`Scene::load_with`, `clothc run`).
 //!     "shade": Cloth(repeat: (4, 2)),
+//!     // The explicit reference: the height maps as geometry (a Rectangle shape only), each
+//!     // hit shaded with its texel's micro BSDF in the facet's frame; `frame: Macro` shades
+//!     // in the shape's frame instead. No precompute is read.
+//!     "truth": Cloth(bundle: "denim.bundle", scale_mm: (200, 200), model: Explicit),
 //! }
 //! ```
 //! - `bundle`: the `NAME.bundle` directory, relative to the scene file. Optional in the file
@@ -43,6 +47,10 @@
 //! - At most one of `repeat` and `scale_mm` (default `repeat: (1, 1)`); both must be finite
 //!   and `> 0`. Override fields: `k_rs`, `k_rd`, `k_ts`, `k_td` (RGB, `>= 0`), `sigma`
 //!   (`[1e-4, 1]`), `thickness` (`[0, 1e6]`), `w` (`[0, 1]`).
+//! - `model`: `Meso` (default) or `Explicit` (module [`explicit`], `docs/model.md` section 4;
+//!   the bundle must hold its `height` parts, `precompute` and `shadowing` must be left out,
+//!   and every shape using it must be a `Rectangle` without `flip_normals`). `frame`: `Local`
+//!   (default) or `Macro`, only with `Explicit`.
 //! - A bundle that is missing or fails the bundle reader's checks (foreign directory, corrupt
 //!   EXR, wrong format version, …) is a scene error naming the scene file, the field
 //!   (`materials["NAME"].bundle` or `.precompute`) and the path. Materials that name the same
@@ -102,6 +110,7 @@
 //! NEE and BSDF sampling: the form the BSDF crate documents for radiance transport. A
 //! light-tracing or BDPT integrator would need the adjoint; none exists here.
 
+pub mod explicit;
 pub mod far_field;
 mod maps;
 mod meso;
@@ -156,6 +165,22 @@ impl Overrides {
     }
 }
 
+/// How a cloth is rendered.
+#[derive(Clone, Debug, Default)]
+pub enum ClothModel {
+    /// A flat surface with the meso-scale effective BSDF (`docs/model.md`, sections 2–3).
+    #[default]
+    Meso,
+    /// The explicit reference (module [`explicit`], `docs/model.md` section 4): the maps'
+    /// height fields as geometry (`tile`, placed on each shape by the scene builder), each
+    /// hit shaded with its texel's micro BSDF in the facet's frame (`facet`, R2) or the
+    /// shape's (R1).
+    Explicit {
+        tile: Arc<crate::geometry::sheet::SheetTile>,
+        facet: bool,
+    },
+}
+
 /// A cloth material: shared maps, the tile's mapping onto the UVs and overrides.
 #[derive(Clone, Debug)]
 pub struct Cloth {
@@ -166,6 +191,7 @@ pub struct Cloth {
     /// Use the precompute data's visibility and `F` (needs [`ClothMaps::has_shadowing`]);
     /// `false`: `V ≡ 1`, `F ≡ 1`, the micro BSDF at the texel.
     pub shadowing: bool,
+    pub model: ClothModel,
 }
 
 impl Cloth {
@@ -186,7 +212,7 @@ impl Cloth {
     /// the maps have.
     pub fn level(&self, ctx: &ShadingContext) -> usize {
         let n = self.maps.levels.len();
-        if n == 1 {
+        if n == 1 || self.is_explicit() {
             return 0;
         }
         let l = self.level_f(ctx.footprint, ctx.dpdu_len);
@@ -243,10 +269,23 @@ impl Cloth {
         Some(p)
     }
 
+    /// Whether this is the explicit reference ([`ClothModel::Explicit`]).
+    pub fn is_explicit(&self) -> bool {
+        matches!(self.model, ClothModel::Explicit { .. })
+    }
+
     /// Everything one vertex needs: the texel's micro BSDF (or `None` in a gap), its lobes,
     /// and the viewed point's weight `m = V(x, wo) / F(wo)` for `wo` (local frame). The
     /// texel, its lobes and `F` are level 0's at every level; the level chooses the fiber lobe.
+    /// On explicit cloth: the hit texel's micro BSDF, with `m = 1` and no lobes.
     fn lookup(&self, ctx: &ShadingContext, wo: Vec3) -> (Option<ClothBsdf>, meso::Meso) {
+        if let ClothModel::Explicit { facet, .. } = self.model {
+            let none = meso::Meso {
+                weight: 1.0,
+                vis: None,
+            };
+            return (self.explicit_micro(ctx, facet), none);
+        }
         let level = self.level(ctx);
         let (t, k, fiber) = self.texel(ctx.uv, ctx.front, level);
         let params = self.micro(&t, fiber);
@@ -308,6 +347,9 @@ impl Cloth {
 
     /// The micro BSDF at a hit (level from the footprint), or `None` in a gap.
     pub fn bsdf(&self, ctx: &ShadingContext) -> Option<ClothBsdf> {
+        if let ClothModel::Explicit { facet, .. } = self.model {
+            return self.explicit_micro(ctx, facet);
+        }
         let (t, _, fiber) = self.texel(ctx.uv, ctx.front, self.level(ctx));
         self.micro(&t, fiber)
     }

@@ -14,7 +14,9 @@
 //! integrator can skip the UVs where the material never reads them.
 
 use super::mesh::Mesh;
+use super::sheet::Sheet;
 use super::sphere::Sphere;
+use crate::math::default_eps;
 use glam::{Vec2, Vec3, Vec3A};
 use obvhs::{
     aabb::Aabb,
@@ -29,6 +31,8 @@ enum Prim {
     Tri(Tri),
     /// Index into `Accel::spheres`.
     Sphere(u32),
+    /// Index into `Accel::sheets` (explicit cloth, [`super::sheet`]).
+    Sheet(u32),
 }
 
 #[derive(Clone, Copy)]
@@ -111,6 +115,13 @@ pub struct SurfaceHit {
     pub object: u32,
     /// Primitive index (BVH order).
     pub prim: u32,
+    /// Where light that crosses the surface leaves it: `p`, except on explicit cloth
+    /// (the other side's surface, [`super::sheet`]).
+    pub through: Vec3,
+    /// How far a ray leaving the hit is moved off it ([`crate::math::offset_origin_by`]).
+    pub eps: f32,
+    /// The shape's own front normal: `ns`, except on explicit cloth (the macro surface's).
+    pub base_n: Vec3,
 }
 
 /// A flat triangle's shading: its three vertices share one normal and one tangent, so
@@ -133,6 +144,7 @@ pub struct Accel {
     depth: usize,
     prims: Vec<Prim>,
     spheres: Vec<Sphere>,
+    sheets: Vec<Sheet>,
     /// Vertex indices of triangle primitives (unused for spheres).
     verts: Vec<[u32; 3]>,
     /// Unit geometric normal of each triangle primitive (unused for spheres).
@@ -150,6 +162,15 @@ impl Accel {
     /// Builds the BVH over the meshes and spheres; the `u32` tags every primitive
     /// with its scene object.
     pub fn build(meshes: &[(&Mesh, u32)], spheres: &[(Sphere, u32)]) -> Accel {
+        Self::build_with(meshes, spheres, &[])
+    }
+
+    /// As [`Accel::build`], with explicit cloth sheets too.
+    pub fn build_with(
+        meshes: &[(&Mesh, u32)],
+        spheres: &[(Sphere, u32)],
+        sheets: &[(Sheet, u32)],
+    ) -> Accel {
         let mut all = Mesh::default();
         let mut objects_in = Vec::new();
         for (m, obj) in meshes {
@@ -179,6 +200,11 @@ impl Accel {
             aabbs.push(s.aabb());
             objects_in.push(*obj);
         }
+        for (k, (s, obj)) in sheets.iter().enumerate() {
+            prims_in.push(Prim::Sheet(k as u32));
+            aabbs.push(s.aabb());
+            objects_in.push(*obj);
+        }
         let params = BvhBuildParams::medium_build();
         let bvh = (!aabbs.is_empty()).then(|| {
             let mut bvh = build_bvh2(&aabbs, params, &mut Duration::default());
@@ -202,7 +228,7 @@ impl Accel {
             .iter()
             .map(|p| match p {
                 Prim::Tri(tri) => Vec3::from(tri.e1.cross(tri.e2)).normalize_or(Vec3::Z),
-                Prim::Sphere(_) => Vec3::Z,
+                Prim::Sphere(_) | Prim::Sheet(_) => Vec3::Z,
             })
             .collect();
         let verts: Vec<[u32; 3]> = order
@@ -234,6 +260,7 @@ impl Accel {
             flat,
             prims,
             spheres: spheres.iter().map(|(s, _)| *s).collect(),
+            sheets: sheets.iter().map(|(s, _)| s.clone()).collect(),
             verts,
             objects: order.iter().map(|&i| objects_in[i]).collect(),
             normals: all.normals,
@@ -254,6 +281,9 @@ impl Accel {
             Prim::Sphere(k) => self.spheres[*k as usize]
                 .intersect(r.origin, r.direction, r.tmin, r.tmax)
                 .map(|t| (t, 0.0, 0.0)),
+            Prim::Sheet(k) => self.sheets[*k as usize]
+                .intersect(r.origin.into(), r.direction.into(), r.tmin, r.tmax)
+                .map(|(t, id)| (t, f32::from_bits(id), 0.0)),
         }
     }
 
@@ -430,6 +460,25 @@ impl Accel {
                     dpdu,
                     object,
                     prim,
+                    through: p,
+                    eps: default_eps(p),
+                    base_n: ng,
+                };
+            }
+            Prim::Sheet(k) => {
+                let h = self.sheets[*k as usize].attributes(o, d, t, b1.to_bits());
+                return SurfaceHit {
+                    t,
+                    p: h.p,
+                    ng: h.ng,
+                    ns: h.ns,
+                    uv: h.uv,
+                    dpdu: h.dpdu,
+                    object,
+                    prim,
+                    through: h.through,
+                    eps: h.eps,
+                    base_n: h.base_n,
                 };
             }
         };
@@ -461,6 +510,9 @@ impl Accel {
             dpdu,
             object,
             prim,
+            through: p,
+            eps: default_eps(p),
+            base_n: ns,
         }
     }
 

@@ -3,6 +3,7 @@
 pub mod accel;
 pub mod mesh;
 pub mod obj;
+pub mod sheet;
 pub mod shapes;
 pub mod sphere;
 

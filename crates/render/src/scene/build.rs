@@ -8,6 +8,8 @@ use super::parts::{material, shape_mesh, transform, triangles, v3, Ctx};
 use super::{Object, Scene, Settings, ShadowAccels};
 use crate::camera::Camera;
 use crate::error::Result;
+use crate::cloth::{Cloth, ClothModel};
+use crate::geometry::sheet::{Sheet, SheetShading, SheetTile};
 use crate::geometry::{shapes, Accel, Mesh, Sphere};
 use crate::light::{AreaLight, EnvMap, Light, SphereLight};
 use crate::material::Material;
@@ -82,6 +84,7 @@ pub(super) fn build(
     let mut objects = Vec::new();
     let mut meshes: Vec<(Mesh, u32)> = Vec::new();
     let mut spheres: Vec<(Sphere, u32)> = Vec::new();
+    let mut sheets: Vec<(Sheet, u32)> = Vec::new();
     for (i, s) in desc.shapes.iter().enumerate() {
         let field = format!("shapes[{i}]");
         let mat = *index.get(s.material.as_str()).ok_or_else(|| {
@@ -96,6 +99,17 @@ pub(super) fn build(
             )
         })?;
         let m = transform(&ctx, &format!("{field}.transform"), &s.transform)?;
+        if let Material::Cloth(c) = &materials[mat as usize] {
+            if let ClothModel::Explicit { tile, facet } = &c.model {
+                let sheet = explicit_sheet(&ctx, &field, s, &m, c, tile, *facet)?;
+                sheets.push((sheet, objects.len() as u32));
+                objects.push(Object {
+                    material: mat,
+                    light: None,
+                });
+                continue;
+            }
+        }
         if let ShapeKind::Sphere { radius, .. } = s.shape {
             let r = ctx.positive(&format!("{field}.shape.radius"), radius)?;
             if let Some(mut sph) = Sphere::from_transform(r, &m) {
@@ -272,7 +286,7 @@ pub(super) fn build(
     }
 
     let tagged: Vec<(&Mesh, u32)> = meshes.iter().map(|(m, o)| (m, *o)).collect();
-    let accel = Accel::build(&tagged, &spheres);
+    let accel = Accel::build_with(&tagged, &spheres, &sheets);
     let has_pass_through = materials.iter().any(|m| m.has_pass_through());
     // Shadow rays test the opaque surfaces with one any-hit query and step only through the
     // surfaces that pass light: two more trees over the two halves of the scene.
@@ -289,12 +303,19 @@ pub(super) fn build(
                 .copied()
                 .filter(|(_, o)| passes(*o) == want)
                 .collect();
-            Accel::build(&m, &s)
+            let sh: Vec<(Sheet, u32)> = sheets
+                .iter()
+                .filter(|(_, o)| passes(*o) == want)
+                .cloned()
+                .collect();
+            Accel::build_with(&m, &s, &sh)
         };
         // The passing side is one convex triangle mesh: shadow rays that leave it can stop.
         let mut passing_meshes = tagged.iter().filter(|(_, o)| passes(*o));
         let shell = match (passing_meshes.next(), passing_meshes.next()) {
-            (Some((m, o)), None) if !spheres.iter().any(|(_, o)| passes(*o)) => {
+            (Some((m, o)), None)
+                if !spheres.iter().any(|(_, o)| passes(*o)) && sheets.is_empty() =>
+            {
                 super::Shell::find(m, *o)
             }
             _ => None,
@@ -347,6 +368,53 @@ pub(super) fn build(
 }
 
 #[allow(clippy::too_many_arguments)]
+/// The explicit geometry of a shape with an explicit cloth material: its rectangle, the
+/// tile repeating as the material maps it, heights at the fabric's physical scale (world
+/// units per mm along `u`).
+fn explicit_sheet(
+    ctx: &Ctx,
+    field: &str,
+    s: &ShapeDesc,
+    m: &Mat4,
+    c: &Cloth,
+    tile: &std::sync::Arc<SheetTile>,
+    facet: bool,
+) -> Result<Sheet> {
+    let ShapeKind::Rectangle { width, height } = s.shape else {
+        return Err(ctx.invalid(
+            format!("{field}.shape"),
+            format!(
+                "material {:?} is explicit cloth (`model: Explicit`), which is traced on a flat \
+                 Rectangle only",
+                s.material
+            ),
+        ));
+    };
+    if s.flip_normals {
+        return Err(ctx.invalid(
+            format!("{field}.flip_normals"),
+            "explicit cloth cannot be mirrored: turn the Rectangle over with a rotation instead",
+        ));
+    }
+    let w = ctx.positive(&format!("{field}.shape.width"), width)?;
+    let h = ctx.positive(&format!("{field}.shape.height"), height)?;
+    let corner = m.transform_point3(Vec3::new(-0.5 * w, -0.5 * h, 0.0));
+    let du = m.transform_vector3(Vec3::X * w);
+    let dv = m.transform_vector3(Vec3::Y * h);
+    let mm = du.length() / (c.repeat.x * c.maps.tile_mm[0]);
+    let shading = if facet {
+        SheetShading::Facet
+    } else {
+        SheetShading::Macro
+    };
+    Sheet::new(tile.clone(), corner, du, dv, c.repeat, mm, shading).ok_or_else(|| {
+        ctx.invalid(
+            format!("{field}.transform"),
+            "the transform flattens the rectangle (or the tile scale is not finite)",
+        )
+    })
+}
+
 fn area_light(
     ctx: &Ctx,
     field: &str,

@@ -2,9 +2,9 @@
 //! scene file or from a pipeline's [`ClothSource`]), checked to belong together, resolved
 //! into [`ClothMaps`] and shared between materials that name the same files.
 
-use super::desc::{ClothOverridesDesc, V3};
+use super::desc::{ClothModelDesc, ClothOverridesDesc, ExplicitFrameDesc, V3};
 use super::parts::Ctx;
-use crate::cloth::{Cloth, ClothMaps, Overrides};
+use crate::cloth::{Cloth, ClothMaps, ClothModel, Overrides};
 use crate::error::Result;
 use crate::math::Rgb;
 use clothc_bundle::{Manifest, Maps};
@@ -60,6 +60,8 @@ pub(super) struct ClothDesc<'a> {
     pub(super) repeat: &'a Option<(f32, f32)>,
     pub(super) scale_mm: &'a Option<(f32, f32)>,
     pub(super) overrides: &'a ClothOverridesDesc,
+    pub(super) model: Option<ClothModelDesc>,
+    pub(super) frame: Option<ExplicitFrameDesc>,
 }
 
 /// Loaded files, shared between materials.
@@ -67,6 +69,7 @@ pub(super) struct ClothDesc<'a> {
 pub(super) struct ClothCache {
     bundles: HashMap<PathBuf, Arc<(Manifest, Maps)>>,
     built: HashMap<(PathBuf, Option<PathBuf>), Arc<ClothMaps>>,
+    sheets: HashMap<PathBuf, Arc<crate::geometry::sheet::SheetTile>>,
 }
 
 /// Strips the reader's leading `PATH: ` (the scene error names the path already).
@@ -131,7 +134,53 @@ pub(super) fn cloth_material(
             }
         }
     }
+    let explicit = d.model == Some(ClothModelDesc::Explicit);
+    if !explicit && d.frame.is_some() {
+        return Err(ctx.invalid(
+            format!("{field}.frame"),
+            "`frame` chooses the explicit reference's shading frame: it needs `model: Explicit`",
+        ));
+    }
+    if explicit {
+        for (f, given) in [
+            ("precompute", d.precompute.is_some()),
+            ("shadowing", d.shadowing.is_some()),
+        ] {
+            if given {
+                return Err(ctx.invalid(
+                    format!("{field}.{f}"),
+                    "the explicit reference traces the height fields themselves and reads no \
+                     precompute: leave `precompute` and `shadowing` out with `model: Explicit`",
+                ));
+            }
+        }
+        for side in clothc_bundle::SIDES {
+            if !manifest.has_part(&format!("{side}.height")) {
+                return Err(ctx.asset(
+                    &bfield,
+                    &bundle,
+                    format!(
+                        "it has no part {side}.height (it was compiled for a render without \
+                         shadowing), which `model: Explicit` needs: compile the pattern with \
+                         all parts (`clothc compile`)"
+                    ),
+                ));
+            }
+        }
+        let max = crate::geometry::sheet::MAX_RESOLUTION;
+        if maps.resolution > max {
+            return Err(ctx.asset(
+                &bfield,
+                &bundle,
+                format!(
+                    "its maps are {0}×{0}, but `model: Explicit` takes at most {max}×{max}",
+                    maps.resolution
+                ),
+            ));
+        }
+    }
     let pre_path: Option<PathBuf> = match (source, d.precompute) {
+        _ if explicit => None,
         (Some(s), _) => s.precompute.clone(),
         (None, Some(p)) => Some(ctx.resolve(p)),
         (None, None) => None,
@@ -139,7 +188,8 @@ pub(super) fn cloth_material(
     let shadowing = source
         .and_then(|s| s.shadowing)
         .or(d.shadowing)
-        .unwrap_or(pre_path.is_some());
+        .unwrap_or(pre_path.is_some())
+        && !explicit;
     if shadowing && pre_path.is_none() {
         return Err(ctx.invalid(
             format!("{field}.shadowing"),
@@ -236,6 +286,19 @@ pub(super) fn cloth_material(
         repeat,
         overrides: cloth_overrides(ctx, &format!("{field}.overrides"), d.overrides)?,
         shadowing,
+        model: if explicit {
+            let tile = cache
+                .sheets
+                .entry(bundle.clone())
+                .or_insert_with(|| Arc::new(crate::cloth::explicit::sheet_tile(maps)))
+                .clone();
+            ClothModel::Explicit {
+                tile,
+                facet: d.frame != Some(ExplicitFrameDesc::Macro),
+            }
+        } else {
+            ClothModel::Meso
+        },
     };
     let sides = cloth.maps.shadowed_sides();
     if shadowing && sides != [true, true] && cloth.lets_light_through() {

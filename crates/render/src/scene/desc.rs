@@ -216,6 +216,14 @@ pub enum MaterialDesc {
         scale_mm: Option<(f32, f32)>,
         #[serde(default)]
         overrides: ClothOverridesDesc,
+        /// `Meso` (default): the meso-scale BSDF on the shape. `Explicit`: the explicit
+        /// reference, the maps' height fields as geometry (`crate::cloth::explicit`).
+        #[serde(default, deserialize_with = "some")]
+        model: Option<ClothModelDesc>,
+        /// With `model: Explicit`: the frame the micro BSDF is evaluated in, `Local` (the
+        /// facet's, default) or `Macro` (the shape's, as the meso model uses it).
+        #[serde(default, deserialize_with = "some")]
+        frame: Option<ExplicitFrameDesc>,
     },
     /// A published cloth model with one of its presets; see [`crate::baseline`].
     Baseline {
@@ -233,6 +241,20 @@ pub enum MaterialDesc {
         #[serde(default, deserialize_with = "some")]
         tile_mm: Option<(f32, f32)>,
     },
+}
+
+/// How a `Cloth` material is rendered.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
+pub enum ClothModelDesc {
+    Meso,
+    Explicit,
+}
+
+/// The frame of the explicit reference's micro BSDF.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
+pub enum ExplicitFrameDesc {
+    Local,
+    Macro,
 }
 
 /// Appearance values that replace the bundle's on every yarn texel (each optional).

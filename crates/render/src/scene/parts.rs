@@ -331,6 +331,8 @@ pub(super) fn material(
             repeat,
             scale_mm,
             overrides,
+            model,
+            frame,
         } => Material::Cloth(cloth_material(
             ctx,
             name,
@@ -341,6 +343,8 @@ pub(super) fn material(
                 repeat,
                 scale_mm,
                 overrides,
+                model: *model,
+                frame: *frame,
             },
             sources.get(name),
             cloth,

@@ -88,7 +88,12 @@ pub fn write_flat_n(
     front: &ClothParams,
     back: &ClothParams,
 ) -> PathBuf {
-    let maps = flat_maps(n, front, back);
+    write_maps(dir, name, &flat_maps(n, front, back), front)
+}
+
+/// Writes `maps` as a bundle `dir/NAME.bundle` (hash "0", one yarn of `front`'s appearance).
+pub fn write_maps(dir: &Path, name: &str, maps: &Maps, front: &ClothParams) -> PathBuf {
+    let n = maps.resolution;
     let a = AppearanceRecord {
         k_rs: front.k_rs.to_array(),
         k_rd: front.k_rd.to_array(),
@@ -132,7 +137,7 @@ pub fn write_flat_n(
         warnings: Vec::new(),
     };
     let dest = dir.join(format!("{name}.bundle"));
-    write_map_bundle(&dest, &manifest, &maps).unwrap();
+    write_map_bundle(&dest, &manifest, maps).unwrap();
     dest
 }
 

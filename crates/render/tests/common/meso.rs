@@ -57,6 +57,7 @@ pub fn ctx_at(uv: Vec2, wo: Vec3) -> ShadingContext {
         u_level: 0.0,
         wo,
         frame: Frame::from_normal_tangent(Vec3::Z, Vec3::X),
+        base: Frame::from_normal_tangent(Vec3::Z, Vec3::X),
     }
 }
 
