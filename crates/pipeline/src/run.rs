@@ -35,7 +35,7 @@ use crate::outputs::{read_seconds, render_key, write_seconds, write_text};
 use crate::report::{model_report, timings_table};
 use crate::spec::{self, ClothModel, PipelineSpec};
 use crate::Error;
-use clothc_render::scene::desc::{ClothModelDesc, MaterialDesc};
+use clothc_render::scene::desc::{ClothModelDesc, MaterialDesc, VisibilityDesc};
 use clothc_render::scene::{ClothSource, Scene};
 use clothc_render::{render, RenderOptions};
 use std::collections::{BTreeMap, HashMap};
@@ -226,6 +226,8 @@ pub(crate) struct Fabric {
     pub(crate) bundle: PathBuf,
     pub(crate) resolution: u32,
     pub(crate) shadowing: bool,
+    /// The scene reads exact visibility (`visibility: Exact`): precompute the horizons.
+    pub(crate) exact: bool,
     pub(crate) transmits: bool,
     pub(crate) gaps: f64,
     pub(crate) precompute: Option<PathBuf>,
@@ -392,11 +394,18 @@ pub fn run_spec(
         let gaps = 1.0
             - maps.front.coverage.iter().map(|&c| c as f64).sum::<f64>()
                 / maps.front.coverage.len().max(1) as f64;
-        let (scene_shadowing, explicit) = match &desc.materials[material] {
+        let (scene_shadowing, explicit, exact) = match &desc.materials[material] {
             MaterialDesc::Cloth {
-                shadowing, model, ..
-            } => (*shadowing, *model == Some(ClothModelDesc::Explicit)),
-            _ => (None, false),
+                shadowing,
+                model,
+                visibility,
+                ..
+            } => (
+                *shadowing,
+                *model == Some(ClothModelDesc::Explicit),
+                *visibility == Some(VisibilityDesc::Exact),
+            ),
+            _ => (None, false, false),
         };
         fabrics.push(Fabric {
             material: material.clone(),
@@ -407,6 +416,7 @@ pub fn run_spec(
             resolution,
             // The explicit reference reads no precompute.
             shadowing: f.shadowing.or(scene_shadowing).unwrap_or(true) && !explicit,
+            exact,
             transmits,
             gaps,
             precompute: None,
@@ -477,7 +487,11 @@ pub fn run_spec(
                 sides.name()
             ));
         }
-        let settings = clothc_precompute::Settings { sides, ..settings };
+        let settings = clothc_precompute::Settings {
+            sides,
+            exact: settings.exact || f.exact,
+            ..settings
+        };
         precompute_fabric(
             &cache,
             f,

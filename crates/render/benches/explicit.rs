@@ -30,7 +30,7 @@ fn scene(dir: &Path, stem: &str, explicit: bool) -> Scene {
     let text = format!(
         r#"Scene(
         camera: (from: (0, -0.9, 0.9), to: (0, 0, 0), fov: 40, fov_axis: X),
-        film: (width: 96, height: 64, spp: 8),
+        film: (width: 192, height: 128, spp: 16),
         integrator: (max_depth: 4),
         materials: {{ "c": {mat} }},
         shapes: [ (shape: Rectangle(width: 1.6, height: 1.6), material: "c") ],

@@ -93,7 +93,7 @@ pub enum Bsdf<'a> {
     /// The meso-scale cloth BSDF at one texel without its delta lobe (which is the material's
     /// pass-through weight): `f` is `f(x) V(x, wi) V(x, wo) / F(wo)`, `sample` and `pdf` are
     /// the micro BSDF's, conditioned on not passing (see [`cloth`]).
-    Cloth(cloth::ClothSurface),
+    Cloth(cloth::ClothSurface<'a>),
     /// A baseline cloth model at the hit's tile coordinate (reflection only, both sides).
     Baseline(BaselineSurface<'a>),
 }

@@ -52,7 +52,11 @@ fn flat_maps_render_as_the_meso_model() {
     .iter()
     .map(|t| run(&scene_at(dir.path(), t), 2))
     .collect();
-    assert_strategies_agree(&outs, "flat maps: meso, explicit local, explicit macro", 0.01);
+    assert_strategies_agree(
+        &outs,
+        "flat maps: meso, explicit local, explicit macro",
+        0.01,
+    );
 }
 
 /// A V-groove tile: heights `tan α · |x|` about each column's valley (piecewise linear, so
@@ -181,7 +185,10 @@ fn white_furnace_of_explicit_woven_cloth() {
         if exact {
             assert!(z.abs().max_element() < 4.0, "image mean {m}, z = {z}");
         } else {
-            assert!(z.max_element() < 4.0 && m.x > 0.3, "image mean {m}, z = {z}");
+            assert!(
+                z.max_element() < 4.0 && m.x > 0.3,
+                "image mean {m}, z = {z}"
+            );
         }
     }
 }
@@ -236,7 +243,10 @@ fn explicit_scenes_that_cannot_be_traced_are_refused() {
         dir.path(),
         r#"Cloth(bundle: "flat.bundle", model: Explicit, shadowing: false)"#,
     );
-    assert!(e.contains(r#"materials["c"].shadowing"#) && e.contains("Explicit"), "{e}");
+    assert!(
+        e.contains(r#"materials["c"].shadowing"#) && e.contains("Explicit"),
+        "{e}"
+    );
     let e = load_err(dir.path(), r#"Cloth(bundle: "flat.bundle", frame: Macro)"#);
     assert!(e.contains(r#"materials["c"].frame"#), "{e}");
 }

@@ -40,7 +40,7 @@ fn texel_u01(i: u32, j: u32) -> f32 {
 pub fn is_hole(n: u32, k: usize, id: u32, coverage: f32) -> bool {
     let (i, j) = (k as u32 % n, k as u32 / n);
     // `coverage` NaN counts as 0 (a hole); 1 is never a hole (the number is below 1).
-    id == 0 || !(texel_u01(i, j) < coverage)
+    id == 0 || coverage.is_nan() || texel_u01(i, j) >= coverage
 }
 
 /// The explicit geometry of a bundle's tile: both sides' heights and holes. The bundle must
@@ -89,7 +89,11 @@ mod tests {
     #[test]
     fn holes_follow_coverage() {
         let n = 256;
-        let count = |c: f32| (0..(n * n) as usize).filter(|&k| is_hole(n, k, 1, c)).count();
+        let count = |c: f32| {
+            (0..(n * n) as usize)
+                .filter(|&k| is_hole(n, k, 1, c))
+                .count()
+        };
         assert_eq!(count(1.0), 0);
         assert_eq!(count(0.0), (n * n) as usize);
         assert_eq!((0..16).filter(|&k| is_hole(4, k, 0, 1.0)).count(), 16);

@@ -234,6 +234,9 @@ pub struct Shadowing {
     pub(crate) has: [bool; 2],
     /// Hits on a side the precompute left out (reported once, counted for the summary).
     pub(crate) missing_hits: AtomicU64,
+    /// `visibility: Exact`: the `[front, back]` exact horizons, texel-major (`azimuths` sines
+    /// of elevation per texel), used instead of `lobes`; `f` is then the exact `F`.
+    pub(crate) exact: Option<([Vec<f32>; 2], usize)>,
 }
 
 impl Shadowing {
@@ -393,6 +396,17 @@ impl ClothMaps {
         maps: &Maps,
         pre: &Precomputed,
     ) -> Result<ClothMaps, String> {
+        Self::with_precompute_vis(name, maps, pre, false)
+    }
+
+    /// As [`ClothMaps::with_precompute`]; with `exact`, visibility is the precompute's exact
+    /// horizons and `F` its exact table (`clothc precompute --exact`; fails without them).
+    pub fn with_precompute_vis(
+        name: &str,
+        maps: &Maps,
+        pre: &Precomputed,
+        exact: bool,
+    ) -> Result<ClothMaps, String> {
         if pre.resolution != maps.resolution {
             return Err(format!(
                 "the precompute holds {0}×{0} texels, but the maps have {1}×{1} (precompute \
@@ -409,14 +423,38 @@ impl ClothMaps {
         let lobes = (0..n * n)
             .map(|k| [lobe(&pre.front, k), lobe(&pre.back, k)])
             .collect();
+        let exact_data = if exact {
+            if !pre.settings.exact {
+                return Err(
+                    "it holds no exact horizons, which `visibility: Exact` reads: \
+                            precompute with `clothc precompute --exact`"
+                        .into(),
+                );
+            }
+            let az = pre.settings.azimuths;
+            // A side left out sees nothing (as its zero lobe): horizons of 1.
+            let side = |s: &Option<clothc_precompute::SidePre>| {
+                s.as_ref()
+                    .and_then(|s| s.horizons.as_ref())
+                    .map_or_else(|| vec![1.0; n * n * az], |h| h.sin_elev.clone())
+            };
+            Some(([side(&pre.front), side(&pre.back)], az))
+        } else {
+            None
+        };
         let table = |s: &Option<clothc_precompute::SidePre>| {
-            s.as_ref().map_or_else(FTable::one, |s| FTable::new(&s.ag))
+            s.as_ref()
+                .map_or_else(FTable::one, |s| match (&s.ag_exact, exact) {
+                    (Some(t), true) => FTable::new(t),
+                    _ => FTable::new(&s.ag),
+                })
         };
         cm.shadowing = Some(Shadowing {
             lobes,
             f: [table(&pre.front), table(&pre.back)],
             has,
             missing_hits: AtomicU64::new(0),
+            exact: exact_data,
         });
         Ok(cm)
     }

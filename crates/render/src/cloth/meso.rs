@@ -14,16 +14,24 @@ use clothc_bsdf::{ClothBsdf, View};
 use clothc_precompute::Asg;
 use glam::{Vec2, Vec3};
 
+/// A texel's visibility data: its `[front, back]` ASG lobes, or (`visibility: Exact`) its
+/// `[front, back]` exact horizons (one sine of elevation per azimuth).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Vis<'a> {
+    Asg([Asg; 2]),
+    Exact([&'a [f32]; 2]),
+}
+
 /// The cloth BSDF at one vertex: micro BSDF, viewed-point weight and visibility.
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub struct ClothSurface {
+pub struct ClothSurface<'a> {
     /// `f(x; wo, wi)` of the texel (all four lobes, coverage-weighted; its delta lobe is the
     /// material's pass-through).
     pub micro: ClothBsdf,
     /// `m = V(x, wo) / F(wo)`, `wo` the viewing direction of this vertex (1 without shadowing).
     pub weight: f32,
-    /// The texel's `[front, back]` visibility lobes; `None`: `V ≡ 1`.
-    pub vis: Option<[Asg; 2]>,
+    /// The texel's visibility; `None`: `V ≡ 1`.
+    pub vis: Option<Vis<'a>>,
     /// The micro BSDF's `wo`-only terms at the viewing direction, and `P_δ` (its delta
     /// choice probability there), so a vertex computes them once for the pass-through, NEE's
     /// `f` and pdf, and the sample.
@@ -34,10 +42,10 @@ pub struct ClothSurface {
 /// `V(x, w)` from the lobes of the side `w` leaves through (`w.z > 0`: front, `< 0`: back):
 /// the same side as the viewer for reflection, the other side for transmission.
 #[inline]
-pub fn visibility(vis: &Option<[Asg; 2]>, w: Vec3) -> f32 {
+pub fn visibility(vis: &Option<Vis>, w: Vec3) -> f32 {
     match vis {
         None => 1.0,
-        Some(l) => {
+        Some(Vis::Asg(l)) => {
             if w.z > 0.0 {
                 asg_eval(&l[0], w)
             } else if w.z < 0.0 {
@@ -45,6 +53,10 @@ pub fn visibility(vis: &Option<[Asg; 2]>, w: Vec3) -> f32 {
             } else {
                 0.0
             }
+        }
+        Some(Vis::Exact(h)) => {
+            let (side, s) = if w.z >= 0.0 { (0, 1.0) } else { (1, -1.0) };
+            clothc_precompute::asg::exact_visibility(h[side], w.to_array(), s)
         }
     }
 }
@@ -68,10 +80,10 @@ fn asg_eval(a: &Asg, w: Vec3) -> f32 {
     v.min(1.0)
 }
 
-impl ClothSurface {
+impl<'a> ClothSurface<'a> {
     /// The BSDF of a vertex seen from `wo` (local frame): micro BSDF, the viewed point's weight
     /// `m` and the texel's lobes (`None`: `V ≡ 1`).
-    pub fn new(micro: ClothBsdf, weight: f32, vis: Option<[Asg; 2]>, wo: Vec3) -> ClothSurface {
+    pub fn new(micro: ClothBsdf, weight: f32, vis: Option<Vis<'a>>, wo: Vec3) -> ClothSurface<'a> {
         let view = micro.view(wo);
         ClothSurface {
             micro,
@@ -216,12 +228,12 @@ fn sample_non_delta_view(
 
 /// The shadowing part of a vertex: the viewed point's weight and the texel's lobes.
 #[derive(Clone, Copy, Debug)]
-pub(crate) struct Meso {
+pub(crate) struct Meso<'a> {
     pub(crate) weight: f32,
-    pub(crate) vis: Option<[Asg; 2]>,
+    pub(crate) vis: Option<Vis<'a>>,
 }
 
-impl Meso {
+impl Meso<'_> {
     /// The straight-through weight `m · tau · V(x, −wo)` of light crossing the texel along
     /// `−wo`, with `tau` its unscattered share (1 in a gap).
     #[inline]
@@ -260,7 +272,7 @@ mod tests {
                 amplitude: 0.9,
             },
         ];
-        let vis = Some(lobes);
+        let vis = Some(Vis::Asg(lobes));
         for i in 0..64 {
             for j in 0..32 {
                 let z = 1.0 - 2.0 * (i as f32 + 0.5) / 64.0;

@@ -117,7 +117,9 @@ mod meso;
 mod prefilter;
 
 pub use maps::{ClothMaps, FTable, Level, Shadowing};
-pub use meso::{conditional_pdf, delta_probability, sample_non_delta, visibility, ClothSurface};
+pub use meso::{
+    conditional_pdf, delta_probability, sample_non_delta, visibility, ClothSurface, Vis,
+};
 
 use crate::material::ShadingContext;
 use crate::math::Rgb;
@@ -278,7 +280,7 @@ impl Cloth {
     /// and the viewed point's weight `m = V(x, wo) / F(wo)` for `wo` (local frame). The
     /// texel, its lobes and `F` are level 0's at every level; the level chooses the fiber lobe.
     /// On explicit cloth: the hit texel's micro BSDF, with `m = 1` and no lobes.
-    fn lookup(&self, ctx: &ShadingContext, wo: Vec3) -> (Option<ClothBsdf>, meso::Meso) {
+    fn lookup(&self, ctx: &ShadingContext, wo: Vec3) -> (Option<ClothBsdf>, meso::Meso<'_>) {
         if let ClothModel::Explicit { facet, .. } = self.model {
             let none = meso::Meso {
                 weight: 1.0,
@@ -299,7 +301,13 @@ impl Cloth {
                 }
             }
             (Some(s), true) => {
-                let vis = Some(s.lobes[k]);
+                let vis = Some(match &s.exact {
+                    None => meso::Vis::Asg(s.lobes[k]),
+                    Some((h, az)) => {
+                        let at = |side: usize| &h[side][k * az..(k + 1) * az];
+                        meso::Vis::Exact([at(0), at(1)])
+                    }
+                });
                 let f = s.f[usize::from(wo.z < 0.0)].eval(wo);
                 let v = visibility(&vis, wo);
                 // F = 0 only where no point of the tile sees wo, so V(x, wo) = 0 as well:
@@ -322,7 +330,7 @@ impl Cloth {
     }
 
     /// The cloth BSDF at a hit, or `None` in a gap.
-    pub fn surface(&self, ctx: &ShadingContext) -> Option<ClothSurface> {
+    pub fn surface(&self, ctx: &ShadingContext) -> Option<ClothSurface<'_>> {
         let wo = ctx.frame.to_local(ctx.wo);
         let (b, m) = self.lookup(ctx, wo);
         b.map(|b| ClothSurface::new(b, m.weight, m.vis, wo))
@@ -332,7 +340,7 @@ impl Cloth {
     /// lookup: `(surface, weight, probability)`. In a gap there is no surface and the path
     /// passes with probability 1 and weight `m V(x, −wo)` (as [`Cloth::pass_through`]).
     #[inline]
-    pub fn shade(&self, ctx: &ShadingContext) -> (Option<ClothSurface>, f32, f32) {
+    pub fn shade(&self, ctx: &ShadingContext) -> (Option<ClothSurface<'_>>, f32, f32) {
         let wo = ctx.frame.to_local(ctx.wo);
         let (b, m) = self.lookup(ctx, wo);
         match b {

@@ -3,8 +3,8 @@
 pub mod accel;
 pub mod mesh;
 pub mod obj;
-pub mod sheet;
 pub mod shapes;
+pub mod sheet;
 pub mod sphere;
 
 pub use accel::{Accel, RawHit, SurfaceHit};

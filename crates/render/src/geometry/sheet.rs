@@ -89,12 +89,7 @@ impl Side {
             pyr.push(next);
             dims.push(d);
         }
-        Side {
-            h,
-            hole,
-            pyr,
-            dims,
-        }
+        Side { h, hole, pyr, dims }
     }
 
     #[inline]
@@ -123,7 +118,10 @@ impl SheetTile {
         let hi = sides.iter().map(|s| s.pyr.last().expect("root")[0][1]);
         SheetTile {
             n,
-            z_range: [lo.fold(f32::INFINITY, f32::min), hi.fold(f32::NEG_INFINITY, f32::max)],
+            z_range: [
+                lo.fold(f32::INFINITY, f32::min),
+                hi.fold(f32::NEG_INFINITY, f32::max),
+            ],
             sides,
         }
     }
@@ -187,12 +185,15 @@ impl SheetTile {
             let (l, x, y) = stack[sp];
             let size = 1u32 << l;
             let (a0, b0) = ((x * size) as f32, (y * size) as f32);
-            let (a1, b1) = (((x + 1) * size).min(n) as f32, ((y + 1) * size).min(n) as f32);
+            let (a1, b1) = (
+                ((x + 1) * size).min(n) as f32,
+                ((y + 1) * size).min(n) as f32,
+            );
             let (ta0, ta1) = slab(o.x, inv.x, a0, a1);
             let (tb0, tb1) = slab(o.y, inv.y, b0, b1);
             let t0 = ta0.max(tb0).max(tmin);
             let t1 = ta1.min(tb1).min(tmax);
-            if !(t0 <= t1) {
+            if t0.is_nan() || t1.is_nan() || t0 > t1 {
                 continue;
             }
             let [lo, hi] = s.pyr[l as usize][(y * s.dims[l as usize] + x) as usize];
@@ -412,7 +413,7 @@ impl Sheet {
         let (tz0, tz1) = slab(ol.z, safe_inv(dl.z), z0, z1);
         let t_in = ta0.max(tb0).max(tz0).max(tmin);
         let t_out = ta1.min(tb1).min(tz1).min(tmax);
-        if !(t_in <= t_out) {
+        if t_in.is_nan() || t_out.is_nan() || t_in > t_out {
             return None;
         }
         // Walk the tiles the ray crosses in order (a 2D DDA over tiles of N × N cells); the
@@ -442,7 +443,10 @@ impl Sheet {
             let mut best: Option<(f32, u32)> = None;
             for side in 0..2 {
                 let cap = best.map_or(hi, |b| b.0);
-                if let Some(h) = self.tile.side_hit(side, ot, dl, lo.max(tmin), cap.min(tmax)) {
+                if let Some(h) = self
+                    .tile
+                    .side_hit(side, ot, dl, lo.max(tmin), cap.min(tmax))
+                {
                     best = Some(h);
                 }
             }
@@ -511,7 +515,12 @@ impl Sheet {
 mod tests {
     use super::*;
 
-    fn tile(n: u32, f: impl Fn(u32, u32) -> f32, back: f32, hole: impl Fn(u32) -> bool) -> SheetTile {
+    fn tile(
+        n: u32,
+        f: impl Fn(u32, u32) -> f32,
+        back: f32,
+        hole: impl Fn(u32) -> bool,
+    ) -> SheetTile {
         let front: Vec<f32> = (0..n * n).map(|k| f(k % n, k / n)).collect();
         let back = vec![back; (n * n) as usize];
         let holes: Vec<bool> = (0..n * n).map(hole).collect();
@@ -534,26 +543,36 @@ mod tests {
     #[test]
     fn a_flat_sheet_is_hit_at_its_height_from_both_sides() {
         let s = unit_sheet(tile(8, |_, _| 2.0, -1.0, |_| false), 3.0);
-        let (t, _) = s.intersect(Vec3::new(0.1, 0.2, 1.0), -Vec3::Z, 0.0, 10.0).unwrap();
+        let (t, _) = s
+            .intersect(Vec3::new(0.1, 0.2, 1.0), -Vec3::Z, 0.0, 10.0)
+            .unwrap();
         assert!((t - 0.98).abs() < 1e-5, "{t}");
-        let (t, k) = s.intersect(Vec3::new(0.1, 0.2, -1.0), Vec3::Z, 0.0, 10.0).unwrap();
+        let (t, k) = s
+            .intersect(Vec3::new(0.1, 0.2, -1.0), Vec3::Z, 0.0, 10.0)
+            .unwrap();
         assert!((t - 0.99).abs() < 1e-5, "{t}");
         let h = s.attributes(Vec3::new(0.1, 0.2, -1.0), Vec3::Z, t, k);
         // Back hit: normal on the front side, the ray comes against it.
         assert!(h.ng.dot(Vec3::Z) > 0.999);
         assert!((h.through.z - 0.02).abs() < 1e-5, "{}", h.through);
         // Outside the rectangle: no hit.
-        assert!(s.intersect(Vec3::new(0.6, 0.2, 1.0), -Vec3::Z, 0.0, 10.0).is_none());
+        assert!(s
+            .intersect(Vec3::new(0.6, 0.2, 1.0), -Vec3::Z, 0.0, 10.0)
+            .is_none());
     }
 
     #[test]
     fn holes_let_rays_through_and_the_inside_is_not_hit() {
         // Every texel a hole on both sides: nothing is hit.
         let s = unit_sheet(tile(4, |_, _| 1.0, -1.0, |_| true), 1.0);
-        assert!(s.intersect(Vec3::new(0.0, 0.0, 1.0), -Vec3::Z, 0.0, 10.0).is_none());
+        assert!(s
+            .intersect(Vec3::new(0.0, 0.0, 1.0), -Vec3::Z, 0.0, 10.0)
+            .is_none());
         // A ray starting inside the sheet going up does not hit the front from inside.
         let s = unit_sheet(tile(4, |_, _| 1.0, -1.0, |_| false), 1.0);
-        assert!(s.intersect(Vec3::new(0.0, 0.0, 0.0), Vec3::Z, 0.0, 10.0).is_none());
+        assert!(s
+            .intersect(Vec3::new(0.0, 0.0, 0.0), Vec3::Z, 0.0, 10.0)
+            .is_none());
     }
 
     #[test]

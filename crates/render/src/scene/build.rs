@@ -7,8 +7,8 @@ use super::desc::*;
 use super::parts::{material, shape_mesh, transform, triangles, v3, Ctx};
 use super::{Object, Scene, Settings, ShadowAccels};
 use crate::camera::Camera;
-use crate::error::Result;
 use crate::cloth::{Cloth, ClothModel};
+use crate::error::Result;
 use crate::geometry::sheet::{Sheet, SheetShading, SheetTile};
 use crate::geometry::{shapes, Accel, Mesh, Sphere};
 use crate::light::{AreaLight, EnvMap, Light, SphereLight};
@@ -367,7 +367,6 @@ pub(super) fn build(
     })
 }
 
-#[allow(clippy::too_many_arguments)]
 /// The explicit geometry of a shape with an explicit cloth material: its rectangle, the
 /// tile repeating as the material maps it, heights at the fabric's physical scale (world
 /// units per mm along `u`).
@@ -415,6 +414,7 @@ fn explicit_sheet(
     })
 }
 
+#[allow(clippy::too_many_arguments)]
 fn area_light(
     ctx: &Ctx,
     field: &str,

@@ -2,7 +2,7 @@
 //! scene file or from a pipeline's [`ClothSource`]), checked to belong together, resolved
 //! into [`ClothMaps`] and shared between materials that name the same files.
 
-use super::desc::{ClothModelDesc, ClothOverridesDesc, ExplicitFrameDesc, V3};
+use super::desc::{ClothModelDesc, ClothOverridesDesc, ExplicitFrameDesc, VisibilityDesc, V3};
 use super::parts::Ctx;
 use crate::cloth::{Cloth, ClothMaps, ClothModel, Overrides};
 use crate::error::Result;
@@ -62,13 +62,14 @@ pub(super) struct ClothDesc<'a> {
     pub(super) overrides: &'a ClothOverridesDesc,
     pub(super) model: Option<ClothModelDesc>,
     pub(super) frame: Option<ExplicitFrameDesc>,
+    pub(super) visibility: Option<VisibilityDesc>,
 }
 
 /// Loaded files, shared between materials.
 #[derive(Default)]
 pub(super) struct ClothCache {
     bundles: HashMap<PathBuf, Arc<(Manifest, Maps)>>,
-    built: HashMap<(PathBuf, Option<PathBuf>), Arc<ClothMaps>>,
+    built: HashMap<(PathBuf, Option<PathBuf>, bool), Arc<ClothMaps>>,
     sheets: HashMap<PathBuf, Arc<crate::geometry::sheet::SheetTile>>,
 }
 
@@ -145,12 +146,13 @@ pub(super) fn cloth_material(
         for (f, given) in [
             ("precompute", d.precompute.is_some()),
             ("shadowing", d.shadowing.is_some()),
+            ("visibility", d.visibility.is_some()),
         ] {
             if given {
                 return Err(ctx.invalid(
                     format!("{field}.{f}"),
                     "the explicit reference traces the height fields themselves and reads no \
-                     precompute: leave `precompute` and `shadowing` out with `model: Explicit`",
+                     precompute: leave `precompute`, `shadowing` and `visibility` out with `model: Explicit`",
                 ));
             }
         }
@@ -200,7 +202,15 @@ pub(super) fn cloth_material(
             ),
         ));
     }
-    let key = (bundle.clone(), pre_path.clone());
+    let exact = d.visibility == Some(VisibilityDesc::Exact);
+    if exact && !shadowing {
+        return Err(ctx.invalid(
+            format!("{field}.visibility"),
+            "`visibility: Exact` chooses the shadowing data, but shadowing is off for this \
+             material",
+        ));
+    }
+    let key = (bundle.clone(), pre_path.clone(), exact);
     let cm = match cache.built.get(&key) {
         Some(c) => c.clone(),
         None => {
@@ -251,8 +261,11 @@ pub(super) fn cloth_material(
                 pre = Some(data);
             }
             let mut cm = match &pre {
-                Some(pre) => ClothMaps::with_precompute(&manifest.name, maps, pre)
-                    .map_err(|m| ctx.invalid(&pfield, m))?,
+                Some(pre) => ClothMaps::with_precompute_vis(&manifest.name, maps, pre, exact)
+                    .map_err(|m| match (exact, &pre_path) {
+                        (true, Some(p)) => ctx.asset(format!("{field}.visibility"), p, m),
+                        _ => ctx.invalid(&pfield, m),
+                    })?,
                 None => ClothMaps::new(&manifest.name, maps),
             };
             cm.bundle = bundle.clone();

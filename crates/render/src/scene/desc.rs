@@ -224,6 +224,10 @@ pub enum MaterialDesc {
         /// facet's, default) or `Macro` (the shape's, as the meso model uses it).
         #[serde(default, deserialize_with = "some")]
         frame: Option<ExplicitFrameDesc>,
+        /// With shadowing: `Asg` (default, the precompute's lobes) or `Exact` (its exact
+        /// horizons and exact `F`, from `clothc precompute --exact`).
+        #[serde(default, deserialize_with = "some")]
+        visibility: Option<VisibilityDesc>,
     },
     /// A published cloth model with one of its presets; see [`crate::baseline`].
     Baseline {
@@ -248,6 +252,13 @@ pub enum MaterialDesc {
 pub enum ClothModelDesc {
     Meso,
     Explicit,
+}
+
+/// The visibility the meso model reads from the precompute.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
+pub enum VisibilityDesc {
+    Asg,
+    Exact,
 }
 
 /// The frame of the explicit reference's micro BSDF.

@@ -333,6 +333,7 @@ pub(super) fn material(
             overrides,
             model,
             frame,
+            visibility,
         } => Material::Cloth(cloth_material(
             ctx,
             name,
@@ -345,6 +346,7 @@ pub(super) fn material(
                 overrides,
                 model: *model,
                 frame: *frame,
+                visibility: *visibility,
             },
             sources.get(name),
             cloth,

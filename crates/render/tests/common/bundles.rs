@@ -162,6 +162,19 @@ pub fn precompute_to(bundle: &Path, dest: &Path) -> PathBuf {
     dest.to_owned()
 }
 
+/// As [`precompute_to`], with the exact horizons and exact `F` (`clothc precompute --exact`).
+pub fn precompute_exact_to(bundle: &Path, dest: &Path) -> PathBuf {
+    let (input, maps) = clothc_bundle::read_map_bundle(bundle).unwrap();
+    let settings = clothc_precompute::Settings {
+        exact: true,
+        ..pre_settings()
+    };
+    let pre = clothc_precompute::precompute(&maps, &settings, &|_| {}).unwrap();
+    let m = clothc_precompute::bundle::manifest_for(&input, &pre);
+    clothc_precompute::bundle::write_precompute(dest, &m, &pre).unwrap();
+    dest.to_owned()
+}
+
 /// `dir/NAME.pre` beside `dir/NAME.bundle` (`level` must be 0: the only precompute there is).
 pub fn precompute_level(bundle: &Path, level: u32) -> PathBuf {
     assert_eq!(level, 0, "coarse levels have no precompute of their own");
