@@ -36,6 +36,9 @@ enum Command {
     Render(cmd::render::Args),
     /// Run a pipeline: compile → precompute → render, with a stage cache.
     Run(cmd::run::Args),
+    /// Measure the speed–accuracy trade: settings of the meso model against the explicit
+    /// reference, with times, errors and a Pareto plot.
+    Trade(cmd::trade::Args),
 }
 
 fn main() -> ExitCode {
@@ -49,6 +52,7 @@ fn main() -> ExitCode {
         Command::Preview(a) => cmd::preview::run(a),
         Command::Render(a) => cmd::render::run(a),
         Command::Run(a) => cmd::run::run(a),
+        Command::Trade(a) => cmd::trade::run(a),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

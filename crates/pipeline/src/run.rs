@@ -103,6 +103,8 @@ pub struct ModelRun {
     pub computed: bool,
     /// The converter's notes per fabric (empty for clothc).
     pub notes: Vec<String>,
+    /// Bytes of cloth data the renderer loaded ([`Scene::cloth_bytes`]).
+    pub cloth_bytes: usize,
 }
 
 impl RunSummary {
@@ -648,6 +650,7 @@ pub fn run_spec(
             render_s,
             computed: !up_to_date,
             notes,
+            cloth_bytes: scene.cloth_bytes(),
         });
         if cancelled {
             break;

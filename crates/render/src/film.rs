@@ -125,15 +125,7 @@ impl Film {
     /// 8-bit sRGB pixels after `2^exposure` scaling.
     pub fn srgb8(&self, exposure: f32) -> Vec<u8> {
         let k = exposure.exp2();
-        let enc = |c: f32| {
-            let c = (c * k).clamp(0.0, 1.0);
-            let s = if c <= 0.003_130_8 {
-                12.92 * c
-            } else {
-                1.055 * c.powf(1.0 / 2.4) - 0.055
-            };
-            (s * 255.0 + 0.5) as u8
-        };
+        let enc = |c: f32| srgb8(c * k);
         self.mean_image()
             .iter()
             .flat_map(|c| [enc(c.x), enc(c.y), enc(c.z)])
@@ -195,6 +187,17 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
     tmp.as_file().sync_all().map_err(|e| err(e.to_string()))?;
     tmp.persist(path).map_err(|e| err(e.error.to_string()))?;
     Ok(())
+}
+
+/// A linear value as an 8-bit sRGB code (clamped to `[0, 1]` first).
+pub fn srgb8(c: f32) -> u8 {
+    let c = c.clamp(0.0, 1.0);
+    let s = if c <= 0.003_130_8 {
+        12.92 * c
+    } else {
+        1.055 * c.powf(1.0 / 2.4) - 0.055
+    };
+    (s * 255.0 + 0.5) as u8
 }
 
 /// Reads an EXR written by [`Film::exr_bytes`]: `(width, height, mean, variance)`;

@@ -179,6 +179,7 @@ fn texel_mapping_follows_the_bundle_convention() {
         repeat: Vec2::new(2.0, 1.0),
         overrides: Overrides::default(),
         shadowing: false,
+        mip: true,
         model: Default::default(),
     };
     let sigma_at = |uv: Vec2, front: bool| cloth.params_at(uv, front).map(|p| p.sigma);

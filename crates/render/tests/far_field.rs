@@ -26,6 +26,7 @@ fn fabric(pattern: &str, n: u32) -> (tempfile::TempDir, Cloth) {
         repeat: Vec2::ONE,
         overrides: Default::default(),
         shadowing: true,
+        mip: true,
         model: Default::default(),
     };
     (dir, cloth)

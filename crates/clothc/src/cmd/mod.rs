@@ -8,6 +8,7 @@ pub mod precompute;
 pub mod preview;
 pub mod render;
 pub mod run;
+pub mod trade;
 
 /// The error a subcommand returns: already formatted for the user.
 #[derive(Debug)]

@@ -47,6 +47,9 @@
 //! - At most one of `repeat` and `scale_mm` (default `repeat: (1, 1)`); both must be finite
 //!   and `> 0`. Override fields: `k_rs`, `k_rd`, `k_ts`, `k_td` (RGB, `>= 0`), `sigma`
 //!   (`[1e-4, 1]`), `thickness` (`[0, 1e6]`), `w` (`[0, 1]`).
+//! - `visibility`: `Asg` (default: the precompute's lobes) or `Exact` (its exact horizons and
+//!   exact `F`; needs `clothc precompute --exact`). `levels`: `All` (default: the level the
+//!   footprint selects) or `Finest` (level 0 everywhere).
 //! - `model`: `Meso` (default) or `Explicit` (module [`explicit`], `docs/model.md` section 4;
 //!   the bundle must hold its `height` parts, `precompute` and `shadowing` must be left out,
 //!   and every shape using it must be a `Rectangle` without `flip_normals`). `frame`: `Local`
@@ -193,6 +196,8 @@ pub struct Cloth {
     /// Use the precompute data's visibility and `F` (needs [`ClothMaps::has_shadowing`]);
     /// `false`: `V ≡ 1`, `F ≡ 1`, the micro BSDF at the texel.
     pub shadowing: bool,
+    /// Use the level the ray footprint selects (`false`: level 0 everywhere).
+    pub mip: bool,
     pub model: ClothModel,
 }
 
@@ -214,7 +219,7 @@ impl Cloth {
     /// the maps have.
     pub fn level(&self, ctx: &ShadingContext) -> usize {
         let n = self.maps.levels.len();
-        if n == 1 || self.is_explicit() {
+        if n == 1 || !self.mip || self.is_explicit() {
             return 0;
         }
         let l = self.level_f(ctx.footprint, ctx.dpdu_len);

@@ -191,6 +191,30 @@ impl Scene {
             .collect()
     }
 
+    /// Bytes of cloth data the renderer holds (each shared map set and explicit tile once):
+    /// texel records, visibility data, `F` tables, coarse levels, explicit geometry.
+    pub fn cloth_bytes(&self) -> usize {
+        let mut seen = Vec::new();
+        let mut total = 0;
+        for m in &self.materials {
+            let Material::Cloth(c) = m else { continue };
+            let ptr = std::sync::Arc::as_ptr(&c.maps) as usize;
+            if !seen.contains(&ptr) {
+                seen.push(ptr);
+                let (a, b) = c.maps.bytes();
+                total += a + b;
+            }
+            if let crate::cloth::ClothModel::Explicit { tile, .. } = &c.model {
+                let ptr = std::sync::Arc::as_ptr(tile) as usize;
+                if !seen.contains(&ptr) {
+                    seen.push(ptr);
+                    total += tile.memory_bytes();
+                }
+            }
+        }
+        total
+    }
+
     /// One line per cloth material (in name order) for a pipeline's model report: name,
     /// bundle, resolution and levels, precompute levels loaded, shadowing on/off, and whether
     /// and how it transmits (diffuse or specular transmission albedos > 0, gaps, light

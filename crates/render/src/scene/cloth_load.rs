@@ -2,7 +2,9 @@
 //! scene file or from a pipeline's [`ClothSource`]), checked to belong together, resolved
 //! into [`ClothMaps`] and shared between materials that name the same files.
 
-use super::desc::{ClothModelDesc, ClothOverridesDesc, ExplicitFrameDesc, VisibilityDesc, V3};
+use super::desc::{
+    ClothModelDesc, ClothOverridesDesc, ExplicitFrameDesc, LevelsDesc, VisibilityDesc, V3,
+};
 use super::parts::Ctx;
 use crate::cloth::{Cloth, ClothMaps, ClothModel, Overrides};
 use crate::error::Result;
@@ -63,6 +65,7 @@ pub(super) struct ClothDesc<'a> {
     pub(super) model: Option<ClothModelDesc>,
     pub(super) frame: Option<ExplicitFrameDesc>,
     pub(super) visibility: Option<VisibilityDesc>,
+    pub(super) levels: Option<LevelsDesc>,
 }
 
 /// Loaded files, shared between materials.
@@ -147,12 +150,13 @@ pub(super) fn cloth_material(
             ("precompute", d.precompute.is_some()),
             ("shadowing", d.shadowing.is_some()),
             ("visibility", d.visibility.is_some()),
+            ("levels", d.levels.is_some()),
         ] {
             if given {
                 return Err(ctx.invalid(
                     format!("{field}.{f}"),
                     "the explicit reference traces the height fields themselves and reads no \
-                     precompute: leave `precompute`, `shadowing` and `visibility` out with `model: Explicit`",
+                     precompute: leave `precompute`, `shadowing`, `visibility` and `levels` out with `model: Explicit`",
                 ));
             }
         }
@@ -299,6 +303,7 @@ pub(super) fn cloth_material(
         repeat,
         overrides: cloth_overrides(ctx, &format!("{field}.overrides"), d.overrides)?,
         shadowing,
+        mip: d.levels != Some(LevelsDesc::Finest),
         model: if explicit {
             let tile = cache
                 .sheets

@@ -228,6 +228,10 @@ pub enum MaterialDesc {
         /// horizons and exact `F`, from `clothc precompute --exact`).
         #[serde(default, deserialize_with = "some")]
         visibility: Option<VisibilityDesc>,
+        /// `All` (default): the level the ray footprint selects (`docs/model.md` 2.5);
+        /// `Finest`: level 0 everywhere.
+        #[serde(default, deserialize_with = "some")]
+        levels: Option<LevelsDesc>,
     },
     /// A published cloth model with one of its presets; see [`crate::baseline`].
     Baseline {
@@ -252,6 +256,13 @@ pub enum MaterialDesc {
 pub enum ClothModelDesc {
     Meso,
     Explicit,
+}
+
+/// Which mip levels a `Cloth` material uses.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
+pub enum LevelsDesc {
+    All,
+    Finest,
 }
 
 /// The visibility the meso model reads from the precompute.

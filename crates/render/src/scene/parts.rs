@@ -334,6 +334,7 @@ pub(super) fn material(
             model,
             frame,
             visibility,
+            levels,
         } => Material::Cloth(cloth_material(
             ctx,
             name,
@@ -347,6 +348,7 @@ pub(super) fn material(
                 model: *model,
                 frame: *frame,
                 visibility: *visibility,
+                levels: *levels,
             },
             sources.get(name),
             cloth,
