@@ -25,6 +25,7 @@ mod cached;
 pub mod figure;
 mod outputs;
 pub mod progress;
+pub mod quality;
 mod report;
 pub mod run;
 pub mod spec;

@@ -32,11 +32,12 @@
 use crate::cache::Cache;
 use crate::cached::{compile_fabric, precompute_fabric};
 use crate::outputs::{read_seconds, render_key, write_seconds, write_text};
+use crate::quality::{Knobs, Quality};
 use crate::report::{model_report, timings_table};
-use crate::spec::{self, ClothModel, PipelineSpec};
+use crate::spec::{self, ClothModel, PipelineSpec, PrecomputeSpec};
 use crate::Error;
-use clothc_render::scene::desc::{ClothModelDesc, MaterialDesc, VisibilityDesc};
-use clothc_render::scene::{ClothSource, Scene};
+use clothc_render::scene::desc::{ClothModelDesc, LevelsDesc, MaterialDesc, VisibilityDesc};
+use clothc_render::scene::{ClothSource, Scene, ScenePreset};
 use clothc_render::{render, RenderOptions};
 use std::collections::{BTreeMap, HashMap};
 use std::fmt::Write as _;
@@ -57,6 +58,8 @@ pub struct RunOptions {
     pub verbose: bool,
     /// Set to stop the render early; the partial image is written but not cached.
     pub cancel: Option<Arc<AtomicBool>>,
+    /// A quality preset, overriding the pipeline's `quality` ([`crate::quality`]).
+    pub quality: Option<Quality>,
 }
 
 /// One stage of one fabric (or the render), and whether it was computed or reused.
@@ -105,6 +108,8 @@ pub struct ModelRun {
     pub notes: Vec<String>,
     /// Bytes of cloth data the renderer loaded ([`Scene::cloth_bytes`]).
     pub cloth_bytes: usize,
+    /// Samples per pixel of the render.
+    pub spp: u32,
 }
 
 impl RunSummary {
@@ -186,10 +191,42 @@ pub fn read_pipeline(path: &Path) -> Result<PipelineSpec, Error> {
     spec::parse(&text, path).map_err(|e| Error::Other(e.to_string()))
 }
 
+/// `spec` with a quality preset's knobs filled in where the pipeline leaves them open: each
+/// fabric's resolution and shadowing, the precompute, the samples per pixel (unless
+/// `--spp` gives them). The scene-level knobs (visibility, levels, model) go through the
+/// [`ClothSource`]s.
+fn with_preset(spec: &PipelineSpec, preset: Option<Knobs>, cli_spp: bool) -> PipelineSpec {
+    let mut s = spec.clone();
+    let Some(k) = preset else {
+        return s;
+    };
+    for f in s.fabrics.values_mut() {
+        if f.pattern.is_some() {
+            f.resolution.get_or_insert(k.resolution as u64);
+        }
+        if k.visibility.is_none() {
+            f.shadowing.get_or_insert(false);
+        }
+    }
+    s.precompute.get_or_insert(PrecomputeSpec {
+        azimuths: k.azimuths,
+        ag_size: k.ag_size,
+        ..PrecomputeSpec::default()
+    });
+    if !cli_spp {
+        s.render.spp.get_or_insert(k.spp);
+    }
+    s
+}
+
 /// The map parts no stage reads for the scene material `m`: `ply` (nothing downstream reads
 /// it), `height` without shadowing (only the precompute reads it), and each albedo, or the
 /// `sigma`/`thickness`/`w` triple, that the material's overrides replace.
-pub(crate) fn unread_parts(m: &MaterialDesc, shadowing: Option<bool>) -> Vec<String> {
+pub(crate) fn unread_parts(
+    m: &MaterialDesc,
+    shadowing: Option<bool>,
+    preset_explicit: bool,
+) -> Vec<String> {
     let MaterialDesc::Cloth {
         overrides: o,
         shadowing: scene_shadowing,
@@ -200,7 +237,7 @@ pub(crate) fn unread_parts(m: &MaterialDesc, shadowing: Option<bool>) -> Vec<Str
         return Vec::new();
     };
     // The explicit reference traces the heights itself.
-    let explicit = *model == Some(ClothModelDesc::Explicit);
+    let explicit = model.map_or(preset_explicit, |m| m == ClothModelDesc::Explicit);
     let shadowing = shadowing.or(*scene_shadowing).unwrap_or(true) || explicit;
     let unread = |q: &str| match q {
         "ply" => true,
@@ -260,6 +297,9 @@ pub fn run_spec(
     pipeline: &Path,
     opts: &RunOptions,
 ) -> Result<RunSummary, Error> {
+    let quality = opts.quality.or(spec.quality);
+    let preset = quality.map(|q| q.knobs());
+    let spec = &with_preset(spec, preset, opts.spp.is_some());
     let paths = resolve(pipeline, spec);
     let pfile = pipeline.display().to_string();
     let scene_text = std::fs::read_to_string(&paths.scene).map_err(|e| Error::Input {
@@ -319,7 +359,7 @@ pub fn run_spec(
     }
     let with_clothc = spec.models.contains(&ClothModel::Clothc);
     let cache = Cache::new(&paths.cache);
-    let settings = spec.precompute.settings();
+    let settings = spec.precompute.unwrap_or_default().settings();
     settings.validate().map_err(|e| Error::Input {
         file: pfile.clone(),
         field: "precompute".into(),
@@ -360,7 +400,11 @@ pub fn run_spec(
             (dir.clone(), m.hash, m.resolution, dir, None)
         } else {
             let pattern = normalize(&base.join(f.pattern.as_deref().unwrap_or_default()));
-            let omit = unread_parts(&desc.materials[material], f.shadowing);
+            let omit = unread_parts(
+                &desc.materials[material],
+                f.shadowing,
+                preset.is_some_and(|k| k.explicit),
+            );
             let (dir, key, resolution, loaded) = compile_fabric(
                 &cache,
                 &pattern,
@@ -404,8 +448,12 @@ pub fn run_spec(
                 ..
             } => (
                 *shadowing,
-                *model == Some(ClothModelDesc::Explicit),
-                *visibility == Some(VisibilityDesc::Exact),
+                model.map_or(preset.is_some_and(|k| k.explicit), |m| {
+                    m == ClothModelDesc::Explicit
+                }),
+                visibility.map_or(preset.is_some_and(|k| k.visibility == Some(true)), |v| {
+                    v == VisibilityDesc::Exact
+                }),
             ),
             _ => (None, false, false),
         };
@@ -440,6 +488,12 @@ pub fn run_spec(
                         precompute: f.precompute.clone(),
                         shadowing: Some(f.shadowing && f.precompute.is_some()),
                         baseline: None,
+                        preset: preset.map(|k| ScenePreset {
+                            model: k.explicit.then_some(ClothModelDesc::Explicit),
+                            visibility: (k.visibility == Some(true))
+                                .then_some(VisibilityDesc::Exact),
+                            levels: (!k.mip).then_some(LevelsDesc::Finest),
+                        }),
                     },
                 )
             })
@@ -562,14 +616,23 @@ pub fn run_spec(
             Scene::load_with(&paths.scene, &srcs).map_err(|e| Error::Render(crate::chain(&e)))?;
         let s = clothc_render::render::effective_settings(&scene, &render_opts)
             .map_err(|e| Error::Render(crate::chain(&e)))?;
+        // A preset's scene-level knobs (visibility, levels, model) change the render without
+        // changing the scene file: they are part of its key.
+        let keyed_text = match quality {
+            Some(q) => format!("{scene_text}\n// quality {}", q.name()),
+            None => scene_text.clone(),
+        };
         let render_key = if model == ClothModel::Clothc {
-            render_key(&paths.scene, &scene_text, &s, &fabrics, None)
+            render_key(&paths.scene, &keyed_text, &s, &fabrics, None)
         } else {
-            render_key(&paths.scene, &scene_text, &s, &fabrics, Some(&model_parts))
+            render_key(&paths.scene, &keyed_text, &s, &fabrics, Some(&model_parts))
         };
         if model == ClothModel::Clothc {
             if multi {
                 let _ = writeln!(report, "  model clothc:");
+            }
+            if let Some(q) = quality {
+                let _ = writeln!(report, "  {}", q.report_line());
             }
             report.push_str(&model_report(&fabrics, &levels_needed, &settings));
         }
@@ -651,6 +714,7 @@ pub fn run_spec(
             computed: !up_to_date,
             notes,
             cloth_bytes: scene.cloth_bytes(),
+            spp: s.spp,
         });
         if cancelled {
             break;

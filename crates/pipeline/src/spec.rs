@@ -18,6 +18,10 @@
 //!     },
 //!     // Optional, these are the defaults (as `clothc precompute`).
 //!     precompute: (azimuths: 32, ag_size: (32, 64), ag_texels: 256),
+//!     // Optional: a quality preset (Draft, Preview, Final, Reference; `crate::quality`),
+//!     // the knobs chosen from the measured speed–accuracy trade (docs/trade.md). Settings
+//!     // given here explicitly override it.
+//!     quality: Preview,
 //!     // Optional: override the scene's film and seed.
 //!     render: (spp: 16, width: 320, height: 240, seed: 0),
 //!     // Optional: which cloth models render the fabrics (default `[Clothc]`). Each model
@@ -47,8 +51,9 @@ pub struct PipelineSpec {
     pub scene: String,
     #[serde(default)]
     pub fabrics: BTreeMap<String, FabricSpec>,
+    /// `None`: the defaults, or the quality preset's knobs.
     #[serde(default)]
-    pub precompute: PrecomputeSpec,
+    pub precompute: Option<PrecomputeSpec>,
     #[serde(default)]
     pub render: RenderSpec,
     #[serde(default)]
@@ -57,6 +62,9 @@ pub struct PipelineSpec {
     pub cache: Option<String>,
     #[serde(default = "default_models")]
     pub models: Vec<ClothModel>,
+    /// A quality preset ([`crate::quality`]); what the pipeline states explicitly wins.
+    #[serde(default)]
+    pub quality: Option<crate::quality::Quality>,
 }
 
 /// A cloth model a pipeline renders its fabrics with.
@@ -303,9 +311,9 @@ mod tests {
         assert_eq!(p.scene, "s.ron");
         assert_eq!(p.fabrics["c"].resolution, None);
         assert_eq!(p.fabrics["c"].pattern.as_deref(), Some("p.ron"));
-        assert_eq!(p.precompute, PrecomputeSpec::default());
+        assert_eq!(p.precompute, None);
         assert_eq!(
-            p.precompute.settings(),
+            p.precompute.unwrap_or_default().settings(),
             clothc_precompute::Settings::default()
         );
         assert_eq!(p.render, RenderSpec::default());

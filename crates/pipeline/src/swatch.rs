@@ -212,11 +212,12 @@ pub fn render_bundle(
             .iter()
             .map(|m| (m.clone(), fabric.clone()))
             .collect::<BTreeMap<_, _>>(),
-        precompute: o.precompute,
+        precompute: Some(o.precompute),
         render: o.render,
         output: Some(output.display().to_string()),
         cache: Some(cache.display().to_string()),
         models: vec![ClothModel::Clothc],
+        quality: None,
     };
     let name = output
         .file_name()

@@ -81,7 +81,7 @@ pub struct BsdfSample {
 
 /// A BSDF at one shading point, textures already resolved. `Copy` and closed; it may borrow
 /// from the [`Material`] it came from.
-// The cloth variant is the large one (272 bytes, with a coarse texel's filtered fiber
+// The cloth variant is the large one (280 bytes, with a coarse texel's filtered fiber
 // normals): a `Bsdf` lives on the stack for one path vertex, and boxing it would allocate there.
 #[allow(clippy::large_enum_variant)]
 #[derive(Clone, Copy, Debug)]

@@ -2,9 +2,10 @@
 //! reference (`docs/trade.md`).
 //!
 //! A spec ([`spec`]) names fabrics, lightings and a knob grid. For every fabric × lighting
-//! the sweep renders the explicit reference (`model: Explicit`, local frame, at the
-//! reference's resolution and spp, seeds 1 and 2) and every setting of the grid (seeds 3 and
-//! 4), each through `clothc run`'s machinery ([`clothc_pipeline::run_spec`]): its compile
+//! the sweep renders the explicit reference (`model: Explicit` at the reference's resolution
+//! and spp, seeds 1 and 2) in the local frame (R2, the reference errors are measured
+//! against) and in the macro frame (R1, the meso estimator's own target), and every setting of
+//! the grid (seeds 3 and 4), each through `clothc run`'s machinery ([`clothc_pipeline::run_spec`]): its compile
 //! and precompute stages are cached by content hash under `OUT/cache/`, its render under
 //! `OUT/runs/…/seedK/` with its key, so a rerun, an interrupted sweep resumed, or a grid with
 //! one more value computes only what is new, and the reference is never rendered twice.
@@ -70,22 +71,30 @@ pub struct Row {
     /// Render seconds of one image (the mean of its two seeds).
     pub render_s: f64,
     pub total_s: f64,
+    /// Against the local-frame reference (R2).
     #[serde(flatten)]
     pub errors: metrics::Errors,
+    /// Against the macro-frame reference (R1): the relative RMSE and FLIP.
+    pub rel_rmse_r1: f64,
+    pub flip_r1: f64,
+    /// Against R1 with single scattering (the meso estimator's own target on a flat panel):
+    /// the relative RMSE and the mean error per channel.
+    pub rel_rmse_r1_single: f64,
+    pub mean_rel_r1_single: [f64; 3],
     pub cloth_mb: f64,
     /// The first seed's image.
     pub image: PathBuf,
 }
 
 /// The CSV header of `trade.csv`.
-pub const CSV_COLUMNS: &str = "fabric,lighting,setting,model,resolution,azimuths,ag_theta,ag_phi,visibility,levels,spp,compile_s,pre_v_s,pre_ag_s,render_s,total_s,rel_rmse,noisy_rel_rmse,noise_rel,mean_rel_r,mean_rel_g,mean_rel_b,flip,cloth_mb";
+pub const CSV_COLUMNS: &str = "fabric,lighting,setting,model,resolution,azimuths,ag_theta,ag_phi,visibility,levels,spp,compile_s,pre_v_s,pre_ag_s,render_s,total_s,rel_rmse,rel_rmse_4x,noisy_rel_rmse,noise_rel,mean_rel_r,mean_rel_g,mean_rel_b,flip,rel_rmse_r1,flip_r1,rel_rmse_r1_single,mean_rel_r1_single_r,mean_rel_r1_single_g,mean_rel_r1_single_b,cloth_mb";
 
 impl Row {
     fn csv(&self) -> String {
         let k = &self.knobs;
         let e = &self.errors;
         format!(
-            "{},{},{},{:?},{},{},{},{},{:?},{:?},{},{:.4},{:.4},{:.4},{:.4},{:.4},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.2}",
+            "{},{},{},{:?},{},{},{},{},{:?},{:?},{},{:.4},{:.4},{:.4},{:.4},{:.4},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.2}",
             self.fabric,
             self.lighting.name(),
             self.setting,
@@ -103,12 +112,19 @@ impl Row {
             self.render_s,
             self.total_s,
             e.rel_rmse,
+            e.rel_rmse_4x,
             e.noisy_rel_rmse,
             e.noise_rel,
             e.mean_rel[0],
             e.mean_rel[1],
             e.mean_rel[2],
             e.flip,
+            self.rel_rmse_r1,
+            self.flip_r1,
+            self.rel_rmse_r1_single,
+            self.mean_rel_r1_single[0],
+            self.mean_rel_r1_single[1],
+            self.mean_rel_r1_single[2],
             self.cloth_mb
         )
     }
@@ -147,10 +163,16 @@ pub struct Trade {
     pub runs_computed: usize,
 }
 
-/// The reference's setting: the explicit model at the reference's resolution and spp.
-fn reference_setting(s: &TradeSpec) -> Setting {
+/// The id of the single-scattering R1 reference: the macro-frame explicit model with paths of
+/// one bounce, which is what the meso estimator approximates (its plane has no
+/// interreflection to lose), so that its error isolates the estimator's own approximations.
+const SINGLE: &str = "reference-r1-single";
+
+/// The reference's setting: the explicit model (`model`: R2 or R1) at the reference's
+/// resolution and spp.
+fn reference_setting(s: &TradeSpec, model: Model) -> Setting {
     Setting {
-        model: Model::Explicit,
+        model,
         resolution: s.reference.resolution,
         azimuths: 0,
         ag_size: (0, 0),
@@ -180,21 +202,17 @@ fn scene_file(
     out: &Path,
     lighting: Lighting,
     s: &Setting,
+    depth: u32,
 ) -> Result<PathBuf, Error> {
     let panel = 40.0 * spec.swatch_mm;
     let mat = scenes::material(s, panel);
-    let text = scenes::scene(
-        lighting,
-        &mat,
-        spec.film.width,
-        spec.film.height,
-        spec.swatch_mm,
-        panel,
-    );
+    let film = (spec.film.width, spec.film.height);
+    let text = scenes::scene(lighting, &mat, film, spec.swatch_mm, panel, depth);
     let variant = match s.model {
         Model::Explicit => "explicit".to_string(),
+        Model::ExplicitMacro => "explicit-macro".to_string(),
         Model::Meso => format!("{:?}-{:?}", s.visibility, s.levels).to_lowercase(),
-    };
+    } + if depth == 1 { "-single" } else { "" };
     let path = out
         .join("scenes")
         .join(format!("{}-{variant}.ron", lighting.name()));
@@ -206,9 +224,10 @@ fn scene_file(
 
 fn run_job(spec: &TradeSpec, out: &Path, job: &Job, threads: usize) -> Result<Done, Error> {
     let s = &job.setting;
-    let scene = scene_file(spec, out, job.lighting, s)?;
-    let dir = if job.id == "reference" {
-        out.join("reference")
+    let depth = if job.id == SINGLE { 1 } else { 8 };
+    let scene = scene_file(spec, out, job.lighting, s, depth)?;
+    let dir = if job.id.starts_with("reference") {
+        out.join(&job.id)
     } else {
         out.join("runs").join(&job.id)
     }
@@ -234,7 +253,7 @@ fn run_job(spec: &TradeSpec, out: &Path, job: &Job, threads: usize) -> Result<Do
     let pspec = PipelineSpec {
         scene: scene.display().to_string(),
         fabrics,
-        precompute,
+        precompute: Some(precompute),
         render: RenderSpec {
             spp: Some(s.spp),
             width: Some(spec.film.width),
@@ -244,6 +263,7 @@ fn run_job(spec: &TradeSpec, out: &Path, job: &Job, threads: usize) -> Result<Do
         output: Some(dir.display().to_string()),
         cache: Some(out.join("cache").display().to_string()),
         models: vec![clothc_pipeline::spec::ClothModel::Clothc],
+        quality: None,
     };
     let what = format!(
         "{} {} {} seed {}",
@@ -258,6 +278,7 @@ fn run_job(spec: &TradeSpec, out: &Path, job: &Job, threads: usize) -> Result<Do
         threads,
         verbose: false,
         cancel: None,
+        quality: None,
     };
     let r = run_spec(&pspec, &out.join("trade.ron"), &opts).map_err(|e| Error::Stage {
         what: what.clone(),
@@ -314,8 +335,15 @@ pub fn run_trade(path: &Path, opts: &TradeOptions) -> Result<Trade, Error> {
         msg: e.to_string(),
     })?;
     let out = std::fs::canonicalize(out).unwrap_or_else(|_| out.clone());
-    let settings = spec.grid.settings();
-    let reference = reference_setting(&spec);
+    let settings = spec.settings();
+    let refs = [
+        ("reference", reference_setting(&spec, Model::Explicit)),
+        (
+            "reference-r1",
+            reference_setting(&spec, Model::ExplicitMacro),
+        ),
+        (SINGLE, reference_setting(&spec, Model::ExplicitMacro)),
+    ];
     // The queues: one per fabric × resolution (jobs that share a compile), the reference
     // first.
     let mut queues: BTreeMap<(String, u32), Vec<Job>> = BTreeMap::new();
@@ -334,8 +362,10 @@ pub fn run_trade(path: &Path, opts: &TradeOptions) -> Result<Trade, Error> {
                         seed,
                     })
             };
-            for seed in [1, 2] {
-                add(reference, "reference".into(), seed);
+            for (id, r) in refs {
+                for seed in [1, 2] {
+                    add(r, id.into(), seed);
+                }
             }
             for s in &settings {
                 for seed in [3, 4] {
@@ -422,12 +452,20 @@ pub fn run_trade(path: &Path, opts: &TradeOptions) -> Result<Trade, Error> {
                 load(&get("reference", 1).image)?,
                 load(&get("reference", 2).image)?,
             ];
+            let r1 = [
+                load(&get("reference-r1", 1).image)?,
+                load(&get("reference-r1", 2).image)?,
+            ];
+            let r1s = [load(&get(SINGLE, 1).image)?, load(&get(SINGLE, 2).image)?];
             for s in &settings {
                 let id = s.id();
                 let (d1, d2) = (get(&id, 3), get(&id, 4));
                 let a = [load(&d1.image)?, load(&d2.image)?];
-                let errors = metrics::errors([&a[0], &a[1]], [&r[0], &r[1]])
-                    .map_err(|m| Error::Input(format!("{fabric} {} {id}: {m}", lighting.name())))?;
+                let err =
+                    |m: String| Error::Input(format!("{fabric} {} {id}: {m}", lighting.name()));
+                let errors = metrics::errors([&a[0], &a[1]], [&r[0], &r[1]]).map_err(err)?;
+                let e1 = metrics::errors([&a[0], &a[1]], [&r1[0], &r1[1]]).map_err(err)?;
+                let e1s = metrics::errors([&a[0], &a[1]], [&r1s[0], &r1s[1]]).map_err(err)?;
                 let render_s = 0.5 * (d1.render_s + d2.render_s);
                 rows.push(Row {
                     fabric: fabric.clone(),
@@ -440,6 +478,10 @@ pub fn run_trade(path: &Path, opts: &TradeOptions) -> Result<Trade, Error> {
                     render_s,
                     total_s: d1.compile_s + d1.pre_v_s + d1.pre_ag_s + render_s,
                     errors,
+                    rel_rmse_r1: e1.rel_rmse,
+                    flip_r1: e1.flip,
+                    rel_rmse_r1_single: e1s.rel_rmse,
+                    mean_rel_r1_single: e1s.mean_rel,
                     cloth_mb: d1.cloth_bytes as f64 / 1e6,
                     image: d1.image.clone(),
                 });
@@ -497,22 +539,25 @@ pub fn run_trade(path: &Path, opts: &TradeOptions) -> Result<Trade, Error> {
 /// The final table (Markdown).
 pub fn table(rows: &[Row]) -> String {
     let mut s = String::from(
-        "| fabric | lighting | setting | total s | render s | rel. RMSE | mean (R, G, B) | FLIP | cloth MB |\n| --- | --- | --- | --- | --- | --- | --- | --- | --- |\n",
+        "| fabric | lighting | setting | total s | render s | rel. RMSE (R2) | 4×4 | mean (R, G, B) | FLIP | rel. RMSE (R1) | rel. RMSE (R1, single) | cloth MB |\n| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |\n",
     );
     for r in rows {
         let e = &r.errors;
         s.push_str(&format!(
-            "| {} | {} | {} | {:.2} | {:.2} | {:.2} % | {:+.1} %, {:+.1} %, {:+.1} % | {:.3} | {:.0} |\n",
+            "| {} | {} | {} | {:.2} | {:.2} | {:.2} % | {:.2} % | {:+.1} %, {:+.1} %, {:+.1} % | {:.3} | {:.2} % | {:.2} % | {:.0} |\n",
             r.fabric,
             r.lighting.name(),
             r.setting,
             r.total_s,
             r.render_s,
             100.0 * e.rel_rmse,
+            100.0 * e.rel_rmse_4x,
             100.0 * e.mean_rel[0],
             100.0 * e.mean_rel[1],
             100.0 * e.mean_rel[2],
             e.flip,
+            100.0 * r.rel_rmse_r1,
+            100.0 * r.rel_rmse_r1_single,
             r.cloth_mb
         ));
     }

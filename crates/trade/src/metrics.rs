@@ -50,6 +50,9 @@ impl Image {
 #[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize)]
 pub struct Errors {
     pub rel_rmse: f64,
+    /// `rel_rmse` of the 4 × 4-pixel block means: the error of the appearance at a scale where
+    /// a sub-pixel shift (the explicit surface's parallax) does not count.
+    pub rel_rmse_4x: f64,
     pub noisy_rel_rmse: f64,
     pub noise_rel: f64,
     pub mean_rel: [f64; 3],
@@ -101,6 +104,12 @@ pub fn errors(a: [&Image; 2], r: [&Image; 2]) -> Result<Errors, String> {
             0.0
         };
     }
+    let rel_rmse_4x = if w >= 8 && h >= 8 {
+        let b = |i: &Image| block_means(i, 4);
+        errors_noise_free([&b(a[0]), &b(a[1])], [&b(r[0]), &b(r[1])])
+    } else {
+        bias2.max(0.0).sqrt() / rms_ref
+    };
     let flip_map = nv_flip::flip(
         nv_flip::FlipImageRgb8::with_data(w, h, &image_srgb(&rm, w, h)),
         nv_flip::FlipImageRgb8::with_data(w, h, &image_srgb(&am, w, h)),
@@ -109,11 +118,47 @@ pub fn errors(a: [&Image; 2], r: [&Image; 2]) -> Result<Errors, String> {
     let flip = nv_flip::FlipPool::from_image(&flip_map).mean() as f64;
     Ok(Errors {
         rel_rmse: bias2.max(0.0).sqrt() / rms_ref,
+        rel_rmse_4x,
         noisy_rel_rmse: (d2 / m).sqrt() / rms_ref,
         noise_rel: (va / m).sqrt() / rms_ref,
         mean_rel,
         flip,
     })
+}
+
+/// The noise-free relative RMSE of the module docs (same-size images).
+fn errors_noise_free(a: [&Image; 2], r: [&Image; 2]) -> f64 {
+    let (mut d2, mut v, mut ref2) = (0.0f64, 0.0f64, 0.0f64);
+    for k in 0..r[0].pixels.len() {
+        for c in 0..3 {
+            let (a1, a2) = (a[0].pixels[k][c] as f64, a[1].pixels[k][c] as f64);
+            let (r1, r2) = (r[0].pixels[k][c] as f64, r[1].pixels[k][c] as f64);
+            let d = 0.5 * (a1 + a2) - 0.5 * (r1 + r2);
+            d2 += d * d;
+            v += (a1 - a2) * (a1 - a2) / 4.0 + (r1 - r2) * (r1 - r2) / 4.0;
+            ref2 += 0.25 * (r1 + r2) * (r1 + r2);
+        }
+    }
+    ((d2 - v).max(0.0) / ref2.max(1e-30)).sqrt()
+}
+
+/// The means of `k × k` pixel blocks (a partial block at the edges is dropped).
+fn block_means(i: &Image, k: u32) -> Image {
+    let (w, h) = (i.width / k, i.height / k);
+    let mut pixels = vec![Rgb::ZERO; (w * h) as usize];
+    for y in 0..h * k {
+        for x in 0..w * k {
+            pixels[((y / k) * w + x / k) as usize] += i.pixels[(y * i.width + x) as usize];
+        }
+    }
+    for p in &mut pixels {
+        *p /= (k * k) as f32;
+    }
+    Image {
+        width: w,
+        height: h,
+        pixels,
+    }
 }
 
 fn image_srgb(p: &[Rgb], w: u32, h: u32) -> Vec<u8> {

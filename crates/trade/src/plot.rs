@@ -1,5 +1,6 @@
 //! `pareto.png`: error against total time, log–log, one colour per fabric × lighting, each
-//! series' Pareto front drawn as a line, every point labelled with its setting.
+//! series' Pareto front drawn as a line and its points labelled with their settings (the full
+//! list of points with their labels is `trade.csv`).
 
 use plotters::prelude::*;
 
@@ -102,17 +103,20 @@ fn draw(buf: &mut [u8], size: (u32, u32), points: &[Point]) -> Result<(), String
         chart
             .draw_series(xy.iter().map(|&c| Circle::new(c, 4, colour.filled())))
             .map_err(|x| e(&x))?;
+        // Only the front's points are labelled: the others are what no one should choose.
         chart
-            .draw_series(
-                pts.iter().zip(&xy).map(|(p, &c)| {
-                    Text::new(p.label.to_string(), c, ("sans-serif", 11).into_font())
-                }),
-            )
+            .draw_series(front.iter().map(|&i| {
+                Text::new(
+                    pts[i].label.to_string(),
+                    xy[i],
+                    ("sans-serif", 11).into_font(),
+                )
+            }))
             .map_err(|x| e(&x))?;
     }
     chart
         .configure_series_labels()
-        .position(SeriesLabelPosition::UpperRight)
+        .position(SeriesLabelPosition::LowerRight)
         .background_style(WHITE.mix(0.8))
         .border_style(BLACK)
         .label_font(("sans-serif", 16))

@@ -12,13 +12,15 @@
 //!     // The film and the width of the swatch the camera sees, in mm (physical scale).
 //!     film: (width: 64, height: 64),
 //!     swatch_mm: 30,
-//!     // The explicit reference (model: Explicit, local frame): its map resolution and
-//!     // samples per pixel (at least every setting's).
+//!     // The explicit reference: its map resolution and samples per pixel (at least every
+//!     // setting's). Rendered in the local frame (R2, what errors are measured against) and
+//!     // the macro frame (R1, the meso estimator's own target, the `_r1` columns).
 //!     reference: (resolution: 512, spp: 256),
 //!     // The knob grid: every combination is one setting. A knob left out keeps its
-//!     // default (shown); a list must not be empty.
+//!     // default (shown); a list must not be empty. `grids: [(…), (…)]` adds more grids
+//!     // (the settings are the union).
 //!     grid: (
-//!         model: [Meso],               // or Explicit (which ignores the precompute knobs)
+//!         model: [Meso],               // or Explicit / ExplicitMacro (no precompute knobs)
 //!         resolution: [256],           // map texels per tile side
 //!         azimuths: [32],              // horizon azimuths of the precompute
 //!         ag_size: [(32, 64)],         // A_G table (θ, φ) cells
@@ -48,7 +50,37 @@ pub struct TradeSpec {
     #[serde(default)]
     pub reference: Reference,
     #[serde(default)]
-    pub grid: Grid,
+    pub grid: Option<Grid>,
+    /// More grids: the settings are the union of `grid` and these (a sweep of the
+    /// precompute knobs at one resolution beside a sweep of resolutions, say).
+    #[serde(default)]
+    pub grids: Vec<Grid>,
+}
+
+impl TradeSpec {
+    /// Every grid of the spec: `grid` (the default grid when neither it nor `grids` is given)
+    /// and `grids`.
+    pub fn all_grids(&self) -> Vec<Grid> {
+        let mut v: Vec<Grid> = self.grid.iter().cloned().collect();
+        v.extend(self.grids.iter().cloned());
+        if v.is_empty() {
+            v.push(Grid::default());
+        }
+        v
+    }
+
+    /// The settings of every grid, each once, in order.
+    pub fn settings(&self) -> Vec<Setting> {
+        let mut out: Vec<Setting> = Vec::new();
+        for g in self.all_grids() {
+            for s in g.settings() {
+                if !out.contains(&s) {
+                    out.push(s);
+                }
+            }
+        }
+        out
+    }
 }
 
 fn default_lightings() -> Vec<Lighting> {
@@ -117,11 +149,19 @@ impl Default for Reference {
     }
 }
 
-/// How a setting renders the cloth.
+/// How a setting renders the cloth: the meso model, or the explicit model in the local
+/// frame (R2, the reference) or the macro frame (R1, the meso estimator's own target).
 #[derive(Debug, Clone, Copy, Deserialize, Serialize, PartialEq, Eq, PartialOrd, Ord, Hash)]
 pub enum Model {
     Meso,
     Explicit,
+    ExplicitMacro,
+}
+
+impl Model {
+    pub fn is_explicit(self) -> bool {
+        self != Model::Meso
+    }
 }
 
 /// The visibility of the meso model.
@@ -213,6 +253,7 @@ impl Setting {
     pub fn id(&self) -> String {
         match self.model {
             Model::Explicit => format!("explicit-r{}-s{}", self.resolution, self.spp),
+            Model::ExplicitMacro => format!("explicit-macro-r{}-s{}", self.resolution, self.spp),
             Model::Meso => format!(
                 "meso-r{}-a{}-ag{}x{}-{}-{}-s{}",
                 self.resolution,
@@ -256,11 +297,11 @@ impl Grid {
                                         levels,
                                         spp,
                                     };
-                                    if model == Model::Explicit || visibility == Visibility::Off {
+                                    if model.is_explicit() || visibility == Visibility::Off {
                                         s.azimuths = 0;
                                         s.ag_size = (0, 0);
                                     }
-                                    if model == Model::Explicit {
+                                    if model.is_explicit() {
                                         s.visibility = Visibility::Off;
                                         s.levels = Levels::Finest;
                                     }
@@ -362,23 +403,29 @@ pub fn parse(text: &str, file: &Path) -> Result<TradeSpec, SpecError> {
             "name at least one lighting".into(),
         ));
     }
-    let g = &spec.grid;
-    for (knob, len) in [
-        ("model", g.model.len()),
-        ("resolution", g.resolution.len()),
-        ("azimuths", g.azimuths.len()),
-        ("ag_size", g.ag_size.len()),
-        ("visibility", g.visibility.len()),
-        ("levels", g.levels.len()),
-        ("spp", g.spp.len()),
-    ] {
-        if len == 0 {
-            return Err(at(
+    for (gi, g) in spec.all_grids().iter().enumerate() {
+        let name = if spec.grid.is_some() && gi == 0 {
+            "grid".to_string()
+        } else {
+            format!("grids[{}]", gi - usize::from(spec.grid.is_some()))
+        };
+        for (knob, len) in [
+            ("model", g.model.len()),
+            ("resolution", g.resolution.len()),
+            ("azimuths", g.azimuths.len()),
+            ("ag_size", g.ag_size.len()),
+            ("visibility", g.visibility.len()),
+            ("levels", g.levels.len()),
+            ("spp", g.spp.len()),
+        ] {
+            if len == 0 {
+                return Err(at(
                 knob,
-                &format!("grid.{knob}"),
+                &format!("{name}.{knob}"),
                 "an empty list: give at least one value (or leave the knob out for its default)"
                     .into(),
             ));
+            }
         }
     }
     let range = |key: &str, field: &str, v: u64, lo: u64, hi: u64| {
@@ -388,18 +435,27 @@ pub fn parse(text: &str, file: &Path) -> Result<TradeSpec, SpecError> {
             Err(at(key, field, format!("{v} is out of range {lo}..={hi}")))
         }
     };
-    for &r in g.resolution.iter().chain([&spec.reference.resolution]) {
-        range("resolution", "resolution", r as u64, 8, 4096)?;
-    }
-    for &s in &g.spp {
-        range("spp", "grid.spp", s as u64, 1, 1 << 20)?;
-    }
-    for &a in &g.azimuths {
-        range("azimuths", "grid.azimuths", a as u64, 4, 256)?;
-    }
-    for &(t, p) in &g.ag_size {
-        range("ag_size", "grid.ag_size", t as u64, 2, 1024)?;
-        range("ag_size", "grid.ag_size", p as u64, 2, 2048)?;
+    range(
+        "resolution",
+        "reference.resolution",
+        spec.reference.resolution as u64,
+        8,
+        4096,
+    )?;
+    for g in spec.all_grids() {
+        for &r in &g.resolution {
+            range("resolution", "grid.resolution", r as u64, 8, 4096)?;
+        }
+        for &s in &g.spp {
+            range("spp", "grid.spp", s as u64, 1, 1 << 20)?;
+        }
+        for &a in &g.azimuths {
+            range("azimuths", "grid.azimuths", a as u64, 4, 256)?;
+        }
+        for &(t, p) in &g.ag_size {
+            range("ag_size", "grid.ag_size", t as u64, 2, 1024)?;
+            range("ag_size", "grid.ag_size", p as u64, 2, 2048)?;
+        }
     }
     range("width", "film.width", spec.film.width as u64, 4, 4096)?;
     range("height", "film.height", spec.film.height as u64, 4, 4096)?;
@@ -410,7 +466,12 @@ pub fn parse(text: &str, file: &Path) -> Result<TradeSpec, SpecError> {
             format!("{} must be finite and > 0", spec.swatch_mm),
         ));
     }
-    let max_spp = g.spp.iter().copied().max().unwrap_or(1);
+    let max_spp = spec
+        .all_grids()
+        .iter()
+        .flat_map(|g| g.spp.clone())
+        .max()
+        .unwrap_or(1);
     if spec.reference.spp < max_spp {
         let (l, c) = locate(text, "reference");
         return Err(err(
@@ -441,7 +502,7 @@ mod tests {
             p(r#"Trade(fabrics: {"a": "a.ron"}, grid: (spp: [16, 64], visibility: [Off, Asg]))"#)
                 .unwrap();
         assert_eq!(s.lightings.len(), 3);
-        let set = s.grid.settings();
+        let set = s.settings();
         // Off ignores the precompute knobs; the product is 2 × 2 = 4.
         assert_eq!(set.len(), 4);
         assert!(set
@@ -454,10 +515,23 @@ mod tests {
             p(r#"Trade(fabrics: {"a": "a.ron"}, grid: (model: [Explicit], azimuths: [8, 16]))"#)
                 .unwrap();
         assert_eq!(
-            s.grid.settings().len(),
+            s.settings().len(),
             1,
             "explicit collapses the precompute knobs"
         );
+    }
+
+    #[test]
+    fn grids_add_up_without_duplicates() {
+        let s = p(r#"Trade(fabrics: {"a": "a.ron"}, grid: (spp: [16, 64]),
+                       grids: [(spp: [64, 256]), (visibility: [Off])])"#)
+        .unwrap();
+        let ids: Vec<String> = s.settings().iter().map(Setting::id).collect();
+        assert_eq!(ids.len(), 4, "{ids:?}");
+        assert!(ids.contains(&"meso-r256-a32-ag32x64-asg-all-s256".to_string()));
+        assert!(ids.contains(&"meso-r256-a0-ag0x0-off-all-s64".to_string()));
+        let e = p(r#"Trade(fabrics: {"a": "a.ron"}, grids: [(spp: [])])"#).unwrap_err();
+        assert_eq!(e.field, "grids[0].spp", "{e}");
     }
 
     #[test]

@@ -41,9 +41,10 @@ fn a_tiny_sweep_measures_caches_and_resumes() {
     let grid = "model: [Meso, Explicit], resolution: [32], azimuths: [8], ag_size: [(8, 16)], spp: [8, 32]";
     let spec = write_spec(dir.path(), grid);
     let t = run_trade(&spec, &opts(dir.path())).unwrap();
-    // 2 meso + 2 explicit settings, 2 seeds each, and the reference's 2 seeds.
+    // 2 meso + 2 explicit settings and the three references (R2, R1, R1 single scattering),
+    // 2 seeds each.
     assert_eq!(t.rows.len(), 4);
-    assert_eq!((t.runs, t.runs_computed), (10, 10));
+    assert_eq!((t.runs, t.runs_computed), (14, 14));
     let csv = std::fs::read_to_string(dir.path().join("out/trade.csv")).unwrap();
     let mut lines = csv.lines();
     assert_eq!(lines.next(), Some(CSV_COLUMNS));

@@ -36,6 +36,7 @@ pub fn run(a: Args) -> Result<(), CliError> {
         threads: a.threads,
         verbose: true,
         cancel: Some(ctrl_c()),
+        quality: None,
     };
     let f = make_figure(&a.out, &a.pipelines, &opts).map_err(|e| CliError(e.to_string()))?;
     print!("{}", f.table);

@@ -116,6 +116,7 @@ fn run_bundle(a: Args) -> Result<(), CliError> {
         threads: a.threads,
         verbose: true,
         cancel: Some(super::run::ctrl_c()),
+        quality: None,
     };
     let s = clothc_pipeline::swatch::render_bundle(&a.scene, &o, &run)
         .map_err(|e| CliError(e.to_string()))?;

@@ -1,4 +1,4 @@
-//! `clothc run PIPELINE [--force] [--spp N] [--threads N]`
+//! `clothc run PIPELINE [--force] [--spp N] [--threads N] [--quality draft|preview|final|reference]`
 //!
 //! Runs a pipeline file (`clothc_pipeline::spec`): compile → precompute → render through the
 //! stage cache under `out/cache/`, computing only what the scene needs and what changed.
@@ -7,6 +7,7 @@
 //! pipeline's output directory. Ctrl-C stops the render and writes what is done (not cached).
 
 use super::CliError;
+use clothc_pipeline::quality::Quality;
 use clothc_pipeline::{run_pipeline, RunOptions};
 use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -25,6 +26,16 @@ pub struct Args {
     /// Render threads (0 = all cores).
     #[arg(long, default_value_t = 0)]
     pub threads: usize,
+    /// A quality preset: draft, preview, final or reference (docs/trade.md), overriding the
+    /// pipeline's `quality`; what the pipeline states explicitly still wins over it.
+    #[arg(long, value_parser = parse_quality)]
+    pub quality: Option<Quality>,
+}
+
+fn parse_quality(s: &str) -> Result<Quality, String> {
+    Quality::parse(s).ok_or_else(|| {
+        format!("unknown quality {s:?}: expected one of draft, preview, final, reference")
+    })
 }
 
 /// A cancel flag set by Ctrl-C (a second Ctrl-C exits at once).
@@ -46,6 +57,7 @@ pub fn run(a: Args) -> Result<(), CliError> {
         threads: a.threads,
         verbose: true,
         cancel: Some(ctrl_c()),
+        quality: a.quality,
     };
     let s = run_pipeline(&a.pipeline, &opts).map_err(|e| CliError(e.to_string()))?;
     if s.cancelled {

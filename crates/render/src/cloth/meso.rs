@@ -248,10 +248,12 @@ mod tests {
 
     /// `material::Bsdf` carries a `ClothSurface` by value through the path loop: keep it
     /// small. 272 bytes since coarse texels carry their filtered fiber normals (their frame
-    /// and eigenvalues, 48 bytes and a tag in the micro BSDF, and one ratio in its view).
+    /// and eigenvalues, 48 bytes and a tag in the micro BSDF, and one ratio in its view); 280
+    /// since the visibility may be exact horizons (a slice beside the lobes: the tag and
+    /// pointer alignment of [`Vis`] add 8 bytes).
     #[test]
     fn surface_stays_small() {
-        assert!(std::mem::size_of::<ClothSurface>() <= 272);
+        assert!(std::mem::size_of::<ClothSurface>() <= 280);
     }
 
     #[test]

@@ -28,8 +28,8 @@
 //! nearest texel); [`Sheet::attributes`] turns it into the hit's normal (the facet's, on the
 //! side of `+z`, so a ray meeting the back surface comes from the sheet's back), the UV of the
 //! texel's centre (so a lookup of the UV reads exactly that texel), the point on the other
-//! side's surface at the same `(s, t)` where light crossing the sheet leaves, and a ray offset
-//! much smaller than a texel.
+//! side's surface at the same `(s, t)` where light crossing the sheet leaves (the hit itself
+//! where the two surfaces cross, beside gaps), and a ray offset much smaller than a texel.
 
 use glam::{Mat3, Vec2, Vec3, Vec3A};
 use obvhs::aabb::Aabb;
@@ -494,7 +494,18 @@ impl Sheet {
         );
         let z_here = tile.height_at(side, pl.x, pl.y);
         let z_other = tile.height_at(1 - side, pl.x, pl.y);
-        let through = p + self.ez * (z_other - z_here);
+        // Where the two surfaces cross (beside a gap, whose front height is the far side of
+        // the cloth), the sheet has no thickness: light leaves where it arrived.
+        let crossed = if side == 0 {
+            z_other > z_here
+        } else {
+            z_other < z_here
+        };
+        let through = if crossed {
+            p
+        } else {
+            p + self.ez * (z_other - z_here)
+        };
         SheetHit {
             p,
             ng,

@@ -3,7 +3,7 @@
 //! per material.
 
 use super::Scene;
-use crate::cloth::Cloth;
+use crate::cloth::{Cloth, ClothModel};
 use crate::material::Material;
 use crate::math::{offset_origin, sample_cosine_hemisphere, Frame};
 use clothc_bsdf::ClothBsdf;
@@ -238,10 +238,20 @@ impl Scene {
 fn report_line(name: &str, c: &Cloth) -> String {
     let cm = &c.maps;
     let n = cm.resolution;
-    let shadow = match (&cm.precompute, c.shadowing) {
-        (Some(p), true) => format!("shadowing on ({})", p.display()),
-        (None, _) => "shadowing off (no precompute)".to_owned(),
-        (Some(p), false) => format!("shadowing off ({} unused)", p.display()),
+    let exact = cm.shadowing.as_ref().is_some_and(|s| s.exact.is_some());
+    let shadow = match (&cm.precompute, c.shadowing, &c.model) {
+        (_, _, ClothModel::Explicit { facet, .. }) => format!(
+            "explicit reference (the height maps as geometry, {} frame)",
+            if *facet { "local" } else { "macro" }
+        ),
+        (Some(p), true, _) => format!(
+            "shadowing on ({}), {} visibility{}",
+            p.display(),
+            if exact { "exact" } else { "ASG" },
+            if c.mip { "" } else { ", finest level only" }
+        ),
+        (None, _, _) => "shadowing off (no precompute)".to_owned(),
+        (Some(p), false, _) => format!("shadowing off ({} unused)", p.display()),
     };
     let (mut ts, mut td, mut gaps, mut delta) = (false, false, 0usize, false);
     let texels = n as usize * n as usize;

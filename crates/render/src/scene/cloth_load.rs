@@ -35,6 +35,18 @@ pub struct ClothSource {
     /// A baseline model to render instead, and the size in mm `(u, v)` of its tile (as
     /// `clothc_baselines::convert::Converted` gives them).
     pub baseline: Option<(Arc<clothc_baselines::Baseline>, [f32; 2])>,
+    /// A pipeline's quality preset: the material's `model`, `visibility` and `levels` where
+    /// the scene leaves them out.
+    pub preset: Option<ScenePreset>,
+}
+
+/// The scene-level knobs of a quality preset (`clothc_pipeline::quality`): each replaces the
+/// material's default, never a value the scene file states.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct ScenePreset {
+    pub model: Option<ClothModelDesc>,
+    pub visibility: Option<VisibilityDesc>,
+    pub levels: Option<LevelsDesc>,
 }
 
 /// Equal when the same files are named and the same baseline (the same `Arc`) is used.
@@ -48,6 +60,7 @@ impl PartialEq for ClothSource {
         self.bundle == o.bundle
             && self.precompute == o.precompute
             && self.shadowing == o.shadowing
+            && self.preset == o.preset
             && same_baseline
     }
 }
@@ -90,6 +103,16 @@ pub(super) fn cloth_material(
     source: Option<&ClothSource>,
     cache: &mut ClothCache,
 ) -> Result<Cloth> {
+    // A preset fills what the scene leaves out; an explicit model has no visibility or levels.
+    let preset = source.and_then(|s| s.preset).unwrap_or_default();
+    let model = d.model.or(preset.model);
+    let meso = model != Some(ClothModelDesc::Explicit);
+    let d = &ClothDesc {
+        model,
+        visibility: d.visibility.or(preset.visibility.filter(|_| meso)),
+        levels: d.levels.or(preset.levels.filter(|_| meso)),
+        ..*d
+    };
     let field = format!("materials[{name:?}]");
     let bfield = format!("{field}.bundle");
     let pfield = format!("{field}.precompute");
@@ -206,8 +229,10 @@ pub(super) fn cloth_material(
             ),
         ));
     }
-    let exact = d.visibility == Some(VisibilityDesc::Exact);
-    if exact && !shadowing {
+    // Without shadowing the visibility is unused: an error when the scene file says so, not
+    // when a pipeline turns shadowing off (its level probe runs before the precompute).
+    let exact = d.visibility == Some(VisibilityDesc::Exact) && shadowing;
+    if d.visibility == Some(VisibilityDesc::Exact) && !shadowing && source.is_none() {
         return Err(ctx.invalid(
             format!("{field}.visibility"),
             "`visibility: Exact` chooses the shadowing data, but shadowing is off for this \

@@ -97,7 +97,7 @@ mod cloth_load;
 mod parts;
 
 pub use cloth_info::SidesSeen;
-pub use cloth_load::ClothSource;
+pub use cloth_load::{ClothSource, ScenePreset};
 
 use crate::camera::Camera;
 use crate::error::{Error, Result};
