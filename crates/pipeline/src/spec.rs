@@ -213,8 +213,9 @@ pub struct SpecError {
     pub msg: String,
 }
 
-/// Parses pipeline text; `file` names it in errors.
-pub fn parse(text: &str, file: &Path) -> Result<PipelineSpec, SpecError> {
+/// Deserialises RON text into `T` (`IMPLICIT_SOME`, unknown fields refused by `T`), with the
+/// error located: `file:line:col: field: message`. The pipeline and trade specs share it.
+pub fn parse_ron<T: serde::de::DeserializeOwned>(text: &str, file: &Path) -> Result<T, SpecError> {
     use ron::extensions::Extensions;
     let opts = ron::Options::default().with_default_extension(Extensions::IMPLICIT_SOME);
     let name = file.display().to_string();
@@ -233,7 +234,7 @@ pub fn parse(text: &str, file: &Path) -> Result<PipelineSpec, SpecError> {
             e.code.to_string(),
         )
     })?;
-    let spec: PipelineSpec = serde_path_to_error::deserialize(&mut de).map_err(|e| {
+    let value: T = serde_path_to_error::deserialize(&mut de).map_err(|e| {
         let field = e.path().to_string();
         let field = if field == "." { String::new() } else { field };
         let s = de.span_error(e.into_inner());
@@ -253,6 +254,20 @@ pub fn parse(text: &str, file: &Path) -> Result<PipelineSpec, SpecError> {
             s.code.to_string(),
         )
     })?;
+    Ok(value)
+}
+
+/// Parses pipeline text; `file` names it in errors.
+pub fn parse(text: &str, file: &Path) -> Result<PipelineSpec, SpecError> {
+    let spec: PipelineSpec = parse_ron(text, file)?;
+    let name = file.display().to_string();
+    let err = |line, col, field: String, msg: String| SpecError {
+        file: name.clone(),
+        line,
+        col,
+        field,
+        msg,
+    };
     let at = |needle: &str| {
         text.find(needle)
             .map(|at| {

@@ -223,14 +223,8 @@ fn shadow(
 /// vertex would take it.
 #[inline]
 fn level_choice(p: Vec3) -> f32 {
-    let mut h = p.x.to_bits() ^ p.y.to_bits().rotate_left(11) ^ p.z.to_bits().rotate_left(22);
-    // The finaliser of MurmurHash3.
-    h ^= h >> 16;
-    h = h.wrapping_mul(0x85eb_ca6b);
-    h ^= h >> 13;
-    h = h.wrapping_mul(0xc2b2_ae35);
-    h ^= h >> 16;
-    (h >> 8) as f32 * (1.0 / 16_777_216.0)
+    let h = p.x.to_bits() ^ p.y.to_bits().rotate_left(11) ^ p.z.to_bits().rotate_left(22);
+    crate::math::u01(crate::math::mix32(h))
 }
 
 /// The weight of emission found by BSDF sampling after a non-delta bounce.

@@ -185,6 +185,23 @@ pub fn offset_origin(p: Vec3, ng: Vec3, dir: Vec3) -> Vec3 {
     offset_origin_by(p, ng, dir, default_eps(p))
 }
 
+/// The finaliser of MurmurHash3: a well-mixed `u32` from any `u32`.
+#[inline]
+pub fn mix32(mut h: u32) -> u32 {
+    h ^= h >> 16;
+    h = h.wrapping_mul(0x85eb_ca6b);
+    h ^= h >> 13;
+    h = h.wrapping_mul(0xc2b2_ae35);
+    h ^= h >> 16;
+    h
+}
+
+/// The top 24 bits of `h` as a number in `[0, 1)`.
+#[inline]
+pub fn u01(h: u32) -> f32 {
+    (h >> 8) as f32 * (1.0 / 16_777_216.0)
+}
+
 /// The offset [`offset_origin`] uses at `p`.
 #[inline]
 pub fn default_eps(p: Vec3) -> f32 {

@@ -319,16 +319,8 @@ impl Grid {
     }
 }
 
-/// A trade spec that is wrong: `file:line:col: field: message`.
-#[derive(Debug, thiserror::Error)]
-#[error("{file}:{line}:{col}: {}{msg}", if field.is_empty() { String::new() } else { format!("{field}: ") })]
-pub struct SpecError {
-    pub file: String,
-    pub line: usize,
-    pub col: usize,
-    pub field: String,
-    pub msg: String,
-}
+/// A trade spec that is wrong: `file:line:col: field: message` (the pipeline spec's error).
+pub use clothc_pipeline::spec::SpecError;
 
 /// The line and column (1-based) of the first `key:` in `text`, for values checked after
 /// parsing; the file's start when it does not appear.
@@ -351,8 +343,7 @@ fn locate(text: &str, key: &str) -> (usize, usize) {
 
 /// Parses and checks a trade spec; `file` names it in errors.
 pub fn parse(text: &str, file: &Path) -> Result<TradeSpec, SpecError> {
-    use ron::extensions::Extensions;
-    let opts = ron::Options::default().with_default_extension(Extensions::IMPLICIT_SOME);
+    let spec: TradeSpec = clothc_pipeline::spec::parse_ron(text, file)?;
     let name = file.display().to_string();
     let err = |line, col, field: String, msg: String| SpecError {
         file: name.clone(),
@@ -361,34 +352,6 @@ pub fn parse(text: &str, file: &Path) -> Result<TradeSpec, SpecError> {
         field,
         msg,
     };
-    let mut de = ron::Deserializer::from_str_with_options(text, &opts).map_err(|e| {
-        err(
-            e.span.start.line,
-            e.span.start.col,
-            String::new(),
-            e.code.to_string(),
-        )
-    })?;
-    let spec: TradeSpec = serde_path_to_error::deserialize(&mut de).map_err(|e| {
-        let field = e.path().to_string();
-        let field = if field == "." { String::new() } else { field };
-        let s = de.span_error(e.into_inner());
-        err(
-            s.span.start.line,
-            s.span.start.col,
-            field,
-            s.code.to_string(),
-        )
-    })?;
-    de.end().map_err(|e| {
-        let s = de.span_error(e);
-        err(
-            s.span.start.line,
-            s.span.start.col,
-            String::new(),
-            s.code.to_string(),
-        )
-    })?;
     let at = |key: &str, field: &str, msg: String| {
         let (l, c) = locate(text, key);
         err(l, c, field.to_owned(), msg)
