@@ -213,19 +213,25 @@ pub struct SpecError {
     pub msg: String,
 }
 
+impl SpecError {
+    /// The error at `line:col` (1-based) of `file`, in `field` (empty: the file as a whole).
+    pub fn new(file: &Path, line: usize, col: usize, field: String, msg: String) -> SpecError {
+        SpecError {
+            file: file.display().to_string(),
+            line,
+            col,
+            field,
+            msg,
+        }
+    }
+}
+
 /// Deserialises RON text into `T` (`IMPLICIT_SOME`, unknown fields refused by `T`), with the
 /// error located: `file:line:col: field: message`. The pipeline and trade specs share it.
 pub fn parse_ron<T: serde::de::DeserializeOwned>(text: &str, file: &Path) -> Result<T, SpecError> {
     use ron::extensions::Extensions;
     let opts = ron::Options::default().with_default_extension(Extensions::IMPLICIT_SOME);
-    let name = file.display().to_string();
-    let err = |line, col, field: String, msg: String| SpecError {
-        file: name.clone(),
-        line,
-        col,
-        field,
-        msg,
-    };
+    let err = |line, col, field: String, msg: String| SpecError::new(file, line, col, field, msg);
     let mut de = ron::Deserializer::from_str_with_options(text, &opts).map_err(|e| {
         err(
             e.span.start.line,
@@ -260,14 +266,7 @@ pub fn parse_ron<T: serde::de::DeserializeOwned>(text: &str, file: &Path) -> Res
 /// Parses pipeline text; `file` names it in errors.
 pub fn parse(text: &str, file: &Path) -> Result<PipelineSpec, SpecError> {
     let spec: PipelineSpec = parse_ron(text, file)?;
-    let name = file.display().to_string();
-    let err = |line, col, field: String, msg: String| SpecError {
-        file: name.clone(),
-        line,
-        col,
-        field,
-        msg,
-    };
+    let err = |line, col, field: String, msg: String| SpecError::new(file, line, col, field, msg);
     let at = |needle: &str| {
         text.find(needle)
             .map(|at| {

@@ -6,22 +6,12 @@ mod common;
 use clothc_render::cloth::{visibility, Vis};
 use clothc_render::material::{Bsdf, Material};
 use common::bundles::{compile, precompute_exact_to, precompute_to, write_flat_n};
-use common::meso::{cloth_of, ctx_at, load_err, params, scene_at};
+use common::meso::{cloth_of, ctx_at, load_err, panel_scene, params, scene_at};
 use common::run;
 use glam::{Vec2, Vec3};
 
 fn panel(mat: &str) -> String {
-    format!(
-        r#"Scene(
-        camera: (from: (0.3, -0.6, 2.0), to: (0, 0, 0), fov: 30, fov_axis: X),
-        film: (width: 12, height: 12, spp: 16),
-        integrator: (max_depth: 4),
-        materials: {{ "c": {mat} }},
-        shapes: [ (shape: Rectangle(width: 6, height: 6), material: "c") ],
-        lights: [ Point(position: (-1, 1, 2), intensity: (6, 6, 6)),
-                  Constant(radiance: (0.3, 0.25, 0.2)) ],
-    )"#
-    )
+    panel_scene(mat, 12, 16)
 }
 
 /// Flat maps see the whole sky: exact `V ≡ 1` and `F ≡ 1`, so the render is the micro BSDF's,

@@ -5,25 +5,13 @@
 mod common;
 use clothc_bundle::Maps;
 use common::bundles::{compile, flat_maps, write_flat_n, write_maps};
-use common::meso::{load_err, params, scene_at};
+use common::meso::{load_err, panel_scene, params, scene_at};
 use common::{assert_same_bytes_at_any_thread_count, assert_strategies_agree, image_mean, run};
 use glam::Vec3;
 use std::path::Path;
 
-/// A scene of one cloth rectangle filling the view, lit by a point light in front and a
-/// dimmer environment (seen through the cloth), with the material `mat`.
 fn panel(mat: &str, spp: u32) -> String {
-    format!(
-        r#"Scene(
-        camera: (from: (0.3, -0.4, 2.0), to: (0, 0, 0), fov: 30, fov_axis: X),
-        film: (width: 16, height: 16, spp: {spp}),
-        integrator: (max_depth: 6),
-        materials: {{ "c": {mat} }},
-        shapes: [ (shape: Rectangle(width: 6, height: 6), material: "c") ],
-        lights: [ Point(position: (-1, 1, 2), intensity: (6, 6, 6)),
-                  Constant(radiance: (0.3, 0.25, 0.2)) ],
-    )"#
-    )
+    panel_scene(mat, 16, spp)
 }
 
 /// Flat maps (constant heights, no gaps): the explicit reference and the meso estimator are

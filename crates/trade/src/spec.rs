@@ -344,14 +344,7 @@ fn locate(text: &str, key: &str) -> (usize, usize) {
 /// Parses and checks a trade spec; `file` names it in errors.
 pub fn parse(text: &str, file: &Path) -> Result<TradeSpec, SpecError> {
     let spec: TradeSpec = clothc_pipeline::spec::parse_ron(text, file)?;
-    let name = file.display().to_string();
-    let err = |line, col, field: String, msg: String| SpecError {
-        file: name.clone(),
-        line,
-        col,
-        field,
-        msg,
-    };
+    let err = |line, col, field: String, msg: String| SpecError::new(file, line, col, field, msg);
     let at = |key: &str, field: &str, msg: String| {
         let (l, c) = locate(text, key);
         err(l, c, field.to_owned(), msg)

@@ -12,6 +12,23 @@ pub fn scene_at(dir: &Path, text: &str) -> Scene {
     Scene::from_str(text, &dir.join("scene.ron")).unwrap_or_else(|e| panic!("{e}"))
 }
 
+/// A scene of one cloth rectangle filling the view, lit by a point light in front and a
+/// dimmer environment (seen through the cloth), with the material `mat`, an `n × n` film at
+/// `spp` samples per pixel.
+pub fn panel_scene(mat: &str, n: u32, spp: u32) -> String {
+    format!(
+        r#"Scene(
+        camera: (from: (0.3, -0.4, 2.0), to: (0, 0, 0), fov: 30, fov_axis: X),
+        film: (width: {n}, height: {n}, spp: {spp}),
+        integrator: (max_depth: 6),
+        materials: {{ "c": {mat} }},
+        shapes: [ (shape: Rectangle(width: 6, height: 6), material: "c") ],
+        lights: [ Point(position: (-1, 1, 2), intensity: (6, 6, 6)),
+                  Constant(radiance: (0.3, 0.25, 0.2)) ],
+    )"#
+    )
+}
+
 pub fn load_err(dir: &Path, mat: &str) -> String {
     let text = format!(
         r#"Scene(camera: (from: (0, 0, 3), to: (0, 0, 0), fov: 40, fov_axis: X),
