@@ -142,3 +142,32 @@ fn bad_pipelines_fail_cleanly() {
         assert!(!err.contains("panicked"), "{err}");
     }
 }
+
+/// `--quality` takes a preset by name (the model report names it) and refuses an unknown one
+/// with the presets listed; `clothc trade` names a missing spec.
+#[test]
+fn quality_presets_and_trade_from_the_command_line() {
+    let t = tempfile::tempdir().unwrap();
+    let d = t.path();
+    std::fs::write(d.join("twill.ron"), PATTERN).unwrap();
+    std::fs::write(d.join("scene.ron"), SCENE).unwrap();
+    std::fs::write(d.join("tiny.ron"), PIPELINE).unwrap();
+    let o = clothc(d, &["run", "tiny.ron", "--quality", "draft"]);
+    let (out, err) = text(&o);
+    assert!(o.status.success(), "{out}{err}");
+    assert!(out.contains("quality Draft"), "{out}");
+    let o = clothc(d, &["run", "tiny.ron", "--quality", "superb"]);
+    let (out, err) = text(&o);
+    assert!(!o.status.success(), "{out}{err}");
+    assert!(
+        err.contains("superb") && err.contains("draft, preview, final, reference"),
+        "{err}"
+    );
+    let o = clothc(d, &["trade", "missing.ron"]);
+    let (out, err) = text(&o);
+    assert_eq!(o.status.code(), Some(1), "{out}{err}");
+    assert!(
+        err.contains("missing.ron") && !err.contains("panicked"),
+        "{err}"
+    );
+}

@@ -1,6 +1,7 @@
 //! `pareto.png`: error against total time, log–log, one colour per fabric × lighting, each
-//! series' Pareto front drawn as a line and its points labelled with their settings (the full
-//! list of points with their labels is `trade.csv`).
+//! series' Pareto front drawn as a line. Every point is labelled with its setting while a
+//! series has at most 12; a bigger sweep labels its fronts' points only (`trade.csv` lists
+//! every point).
 
 use plotters::prelude::*;
 
@@ -32,6 +33,19 @@ pub fn pareto_front(points: &[(f64, f64)]) -> Vec<usize> {
     }
     front
 }
+
+/// The power of ten at or below `x` (> 0): log axes span whole decades, so each has ticks.
+fn decade_below(x: f64) -> f64 {
+    10f64.powf(x.log10().floor())
+}
+
+/// The power of ten above `x` (> 0).
+fn decade_above(x: f64) -> f64 {
+    10f64.powf(x.log10().floor() + 1.0)
+}
+
+/// The most points of a series that are all labelled.
+const LABEL_ALL: usize = 12;
 
 /// The smallest error drawn: errors at or below it (noise-free zero) sit on the bottom line.
 const FLOOR: f64 = 1e-4;
@@ -69,8 +83,8 @@ fn draw(buf: &mut [u8], size: (u32, u32), points: &[Point]) -> Result<(), String
         .x_label_area_size(50)
         .y_label_area_size(70)
         .build_cartesian_2d(
-            (t0 / 1.5..t1 * 1.5).log_scale(),
-            (e0 / 1.5..e1 * 1.5).log_scale(),
+            (decade_below(t0)..decade_above(t1)).log_scale(),
+            (decade_below(e0)..decade_above(e1)).log_scale(),
         )
         .map_err(|x| e(&x))?;
     chart
@@ -103,9 +117,15 @@ fn draw(buf: &mut [u8], size: (u32, u32), points: &[Point]) -> Result<(), String
         chart
             .draw_series(xy.iter().map(|&c| Circle::new(c, 4, colour.filled())))
             .map_err(|x| e(&x))?;
-        // Only the front's points are labelled: the others are what no one should choose.
+        // Every point is labelled while a series has few enough for the labels to be read;
+        // beyond that only the front's (the others are what no one should choose).
+        let labelled: Vec<usize> = if pts.len() <= LABEL_ALL {
+            (0..pts.len()).collect()
+        } else {
+            front.clone()
+        };
         chart
-            .draw_series(front.iter().map(|&i| {
+            .draw_series(labelled.iter().map(|&i| {
                 Text::new(
                     pts[i].label.to_string(),
                     xy[i],
