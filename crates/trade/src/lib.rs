@@ -301,17 +301,21 @@ fn run_job(spec: &TradeSpec, out: &Path, job: &Job, threads: usize) -> Result<Do
 
 /// Reads and checks a spec file.
 pub fn read_spec(path: &Path) -> Result<TradeSpec, Error> {
+    Ok(read_spec_text(path)?.0)
+}
+
+/// The spec and its text (which locates later errors).
+fn read_spec_text(path: &Path) -> Result<(TradeSpec, String), Error> {
     let text = std::fs::read_to_string(path)
         .map_err(|e| Error::Input(format!("{}: cannot read: {e}", path.display())))?;
-    Ok(spec::parse(&text, path)?)
+    Ok((spec::parse(&text, path)?, text))
 }
 
 /// Runs the sweep of the spec file `path`; returns the rows in the table's order (fabric,
 /// lighting, setting as the grid lists them).
 pub fn run_trade(path: &Path, opts: &TradeOptions) -> Result<Trade, Error> {
-    let spec = read_spec(path)?;
+    let (spec, text) = read_spec_text(path)?;
     let base = path.parent().unwrap_or(Path::new("."));
-    let text = std::fs::read_to_string(path).unwrap_or_default();
     let mut patterns = BTreeMap::new();
     for (name, p) in &spec.fabrics {
         let pat = base.join(p);

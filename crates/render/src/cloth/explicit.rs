@@ -27,15 +27,10 @@ use glam::Vec3;
 
 /// A number in `[0, 1)` for texel `(i, j)`: the hole decision of partly covered texels.
 fn texel_u01(i: u32, j: u32) -> f32 {
-    // A finaliser of its own (not MurmurHash3's, `math::mix32`): the holes of the measured
-    // references in docs/trade.md were drawn with it.
-    let mut h = i.wrapping_mul(0x9e37_79b9) ^ j.wrapping_mul(0x85eb_ca6b).rotate_left(13);
-    h ^= h >> 16;
-    h = h.wrapping_mul(0x7feb_352d);
-    h ^= h >> 15;
-    h = h.wrapping_mul(0x846c_a68b);
-    h ^= h >> 16;
-    crate::math::u01(h)
+    // The sampler's lowbias32 finaliser (the holes of the measured references in
+    // docs/trade.md were drawn with it).
+    let h = i.wrapping_mul(0x9e37_79b9) ^ j.wrapping_mul(0x85eb_ca6b).rotate_left(13);
+    crate::math::u01(crate::sampler::hash_u32(h))
 }
 
 /// Whether texel `k` (row-major, row 0 at the top) of an `n × n` side is a hole.
