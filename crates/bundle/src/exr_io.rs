@@ -1,26 +1,22 @@
 //! `maps.exr` ↔ [`Maps`]: one EXR part per side and quantity, named `side.quantity`.
 //!
 //! Float quantities are stored as 32-bit float channels, `id` and `ply` as 32-bit unsigned
-//! integer channels. Compression is ZIP (16 scan lines) in increasing line order, so the same maps
-//! always give the same bytes.
+//! integer channels, in increasing line order, written by [`crate::exr_write`], so the same maps
+//! always give the same bytes. `tangent`, `normal` and `height` are stored uncompressed: they
+//! are float noise to deflate, which saved 20 % of their size at 5× the time of everything else
+//! in the file. The others (ids, coverage, albedos, params: constant along a yarn) are ZIP in
+//! blocks of 16 lines and shrink 20–400×. Any OpenEXR reader reads either.
 
 use std::path::Path;
 
 use exr::prelude::*;
 use std::result::Result;
 
+use crate::exr_write::{write_parts, Packing, Part, Samples};
 use crate::maps::{Maps, SideMaps, QUANTITIES, SIDES};
 use crate::BundleError;
 
 const EXR_MAGIC: [u8; 4] = [0x76, 0x2f, 0x31, 0x01];
-
-fn encoding() -> Encoding {
-    Encoding {
-        compression: Compression::ZIP16,
-        blocks: Blocks::ScanLines,
-        line_order: LineOrder::Increasing,
-    }
-}
 
 /// Writes both sides' maps as a multi-part EXR.
 pub fn write_maps(path: &Path, maps: &Maps) -> Result<(), BundleError> {
@@ -33,41 +29,46 @@ pub fn write_map_parts(
     maps: &Maps,
     keep: &dyn Fn(&str) -> bool,
 ) -> Result<(), BundleError> {
+    fn v3(v: &[[f32; 3]]) -> Vec<Samples<'_>> {
+        (0..3).map(|c| Samples::f32_component(v, c)).collect()
+    }
     let n = maps.resolution as usize;
-    let size = Vec2(n, n);
-    let mut layers: Vec<Layer<AnyChannels<FlatSamples>>> = Vec::new();
+    let mut parts = Vec::new();
     for side in SIDES {
         let s = maps.side(side).expect("side");
         for (q, names) in QUANTITIES {
-            if !keep(&format!("{side}.{q}")) {
+            let name = format!("{side}.{q}");
+            if !keep(&name) {
                 continue;
             }
-            let data: Vec<FlatSamples> = match *q {
-                "id" => vec![FlatSamples::U32(s.id.clone())],
-                "ply" => vec![FlatSamples::U32(s.ply.clone())],
-                _ => s.channels(q).into_iter().map(FlatSamples::F32).collect(),
+            let data: Vec<Samples> = match *q {
+                "tangent" => v3(&s.tangent),
+                "normal" => v3(&s.normal),
+                "height" => vec![Samples::f32(&s.height)],
+                "id" => vec![Samples::u32(&s.id)],
+                "ply" => vec![Samples::u32(&s.ply)],
+                "coverage" => vec![Samples::f32(&s.coverage)],
+                "k_rs" => v3(&s.k_rs),
+                "k_rd" => v3(&s.k_rd),
+                "k_ts" => v3(&s.k_ts),
+                "k_td" => v3(&s.k_td),
+                "params" => v3(&s.params),
+                _ => unreachable!("QUANTITIES is exhaustive"),
             };
-            let channels: SmallVec<[AnyChannel<FlatSamples>; 4]> = names
-                .iter()
-                .zip(data)
-                .map(|(name, d)| AnyChannel::new(*name, d))
-                .collect();
-            layers.push(Layer::new(
-                size,
-                LayerAttributes::named(format!("{side}.{q}").as_str()),
-                encoding(),
-                AnyChannels::sort(channels),
-            ));
+            let packing = match *q {
+                "tangent" | "normal" | "height" => Packing::Raw,
+                _ => Packing::Zip,
+            };
+            parts.push(Part {
+                name,
+                width: n,
+                height: n,
+                packing,
+                channels: names.iter().map(|c| c.to_string()).zip(data).collect(),
+            });
         }
     }
-    let image = Image::from_layers(
-        ImageAttributes::new(IntegerBounds::from_dimensions(size)),
-        layers,
-    );
-    image
-        .write()
-        .to_file(path)
-        .map_err(|e| BundleError::io(path, format!("cannot write the EXR: {e}")))
+    write_parts(path, (n, n), &parts)
 }
 
 /// Reads the parts `write_maps` writes, of `resolution × resolution` texels each.

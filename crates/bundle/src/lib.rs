@@ -11,6 +11,7 @@
 //! what is wrong.
 
 pub mod exr_io;
+pub mod exr_write;
 pub mod manifest;
 pub mod maps;
 
@@ -332,22 +333,33 @@ pub fn validate_maps(path: &Path, maps: &Maps, yarn_count: usize) -> Result<(), 
     let at = |k: usize| format!("texel ({}, {})", k % n, k / n);
     for side in SIDES {
         let s = maps.side(side).expect("side");
-        for (q, _) in QUANTITIES {
-            for (c, ch) in s.channels(q).iter().enumerate() {
-                if let Some(k) = ch.iter().position(|v| !v.is_finite()) {
-                    return Err(BundleError::invalid(
-                        path,
-                        format!(
-                            "part {side}.{q}, channel {c}: non-finite value {} at {}",
-                            ch[k],
-                            at(k)
-                        ),
-                    ));
-                }
+        // Scanned in place (a copy of every channel would double a 4096² compile's memory).
+        let floats: [(&str, &[f32], usize); 9] = [
+            ("tangent", s.tangent.as_flattened(), 3),
+            ("normal", s.normal.as_flattened(), 3),
+            ("height", &s.height, 1),
+            ("coverage", &s.coverage, 1),
+            ("k_rs", s.k_rs.as_flattened(), 3),
+            ("k_rd", s.k_rd.as_flattened(), 3),
+            ("k_ts", s.k_ts.as_flattened(), 3),
+            ("k_td", s.k_td.as_flattened(), 3),
+            ("params", s.params.as_flattened(), 3),
+        ];
+        for (q, v, width) in floats {
+            if let Some(k) = first_where(v, |v| !v.is_finite()) {
+                return Err(BundleError::invalid(
+                    path,
+                    format!(
+                        "part {side}.{q}, channel {}: non-finite value {} at {}",
+                        k % width,
+                        v[k],
+                        at(k / width)
+                    ),
+                ));
             }
         }
         for (q, v) in [("tangent", &s.tangent), ("normal", &s.normal)] {
-            if let Some(k) = v.iter().position(|p| {
+            if let Some(k) = first_where(v, |p| {
                 let l2 = p[0] * p[0] + p[1] * p[1] + p[2] * p[2];
                 (l2 - 1.0).abs() > 1e-3
             }) {
@@ -383,6 +395,16 @@ pub fn validate_maps(path: &Path, maps: &Maps, yarn_count: usize) -> Result<(), 
         }
     }
     Ok(())
+}
+
+/// The index of the first element of `v` for which `bad` holds, searched in parallel blocks.
+fn first_where<T: Sync>(v: &[T], bad: impl Fn(&T) -> bool + Sync) -> Option<usize> {
+    use rayon::prelude::*;
+    const BLOCK: usize = 1 << 16;
+    v.par_chunks(BLOCK)
+        .enumerate()
+        .filter_map(|(b, c)| c.iter().position(&bad).map(|k| b * BLOCK + k))
+        .min()
 }
 
 /// `out/NAME.bundle` for a pattern path, the default output of `clothc compile`.

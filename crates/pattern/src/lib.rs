@@ -14,9 +14,11 @@
 
 pub mod error;
 pub mod fabric;
+mod fastmath;
 pub mod knit;
 pub mod parse;
 pub mod raster;
+mod segments;
 pub mod spec;
 pub mod spec_knit;
 pub mod weave;

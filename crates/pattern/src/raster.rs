@@ -34,6 +34,8 @@ use glam::{DVec2, DVec3};
 use rayon::prelude::*;
 
 use crate::fabric::{Fabric, YarnCurve};
+use crate::fastmath::{acos, rem_euclid, round};
+use crate::segments::{build_grid, build_segments, local, z_extent, Cull, Grid, Segment};
 use crate::spec::Twist;
 
 /// Rasterisation settings.
@@ -42,26 +44,6 @@ pub struct RasterSettings {
     pub resolution: u32,
     /// Samples per texel, a perfect square.
     pub supersampling: u32,
-}
-
-#[derive(Debug, Clone, Copy)]
-struct Segment {
-    a: DVec3,
-    b: DVec3,
-    a2: DVec2,
-    dir2: DVec2,
-    perp2: DVec2,
-    len2: f64,
-    len3: f64,
-    s0: f64,
-    slope: f64,
-    half_width: f64,
-    vert_half: f64,
-    /// Index of the segment within its yarn.
-    local: u32,
-    /// How far past its ends the segment's round cap must be looked up (bends only).
-    cap_reach: f64,
-    yarn: u32,
 }
 
 /// Per-yarn constants of the ply and fiber model.
@@ -77,6 +59,8 @@ struct YarnConst {
     sin_g: f64,
     /// Arc length of one period of the centreline.
     length: f64,
+    /// `1 / plies`.
+    inv_plies: f64,
 }
 
 impl YarnConst {
@@ -93,23 +77,10 @@ impl YarnConst {
             cos_g: gamma.cos(),
             sin_g: gamma.sin(),
             length: y.length(),
+            inv_plies: 1.0 / n,
         }
     }
 }
-
-struct Grid {
-    /// Cell `c`'s segments are `indices[offsets[c]..offsets[c + 1]]` (one flat array: no
-    /// allocation per cell, so the grid can be fine on large tiles).
-    offsets: Vec<u32>,
-    indices: Vec<u32>,
-    nx: usize,
-    ny: usize,
-    cell: DVec2,
-}
-
-/// The most cells per axis of the segment grid, and in all (4 bytes each in `offsets`).
-const GRID_AXIS_MAX: usize = 4096;
-const GRID_CELLS_MAX: usize = 1 << 22;
 
 /// One evaluated surface point.
 #[derive(Debug, Clone, Copy)]
@@ -119,14 +90,17 @@ struct Hit {
     /// Lateral coordinate in [-1, 1], along-segment parameter, and the point used.
     x: f64,
     t: f64,
+    /// [`ply_profile`] there: radial scale, ply index and `dr/dq`.
+    profile: (f64, u32, f64),
 }
 
-/// Bytes of memory a rasterisation at `resolution` needs at its peak: the per-row results of
-/// both sides while they are gathered, plus the finished maps of both sides.
+/// Bytes of memory a compile at `resolution` needs at its peak: the finished maps of both sides
+/// (the rasteriser writes them in place), and as much again for `maps.exr` while it is encoded
+/// (its compressed blocks are never larger than the raw data).
 pub fn memory_estimate(resolution: u32) -> u64 {
     let texels = resolution as u64 * resolution as u64;
     let per_texel_maps = (3 * 4 + 3 * 4 + 4 + 4 + 4 + 4 + 5 * 3 * 4) as u64;
-    texels * 2 * (std::mem::size_of::<Texel>() as u64 + per_texel_maps)
+    texels * 2 * 2 * per_texel_maps
 }
 
 /// Rasterises a fabric. `progress` is called with the number of texel rows finished since the
@@ -138,44 +112,45 @@ pub fn rasterise(
 ) -> Maps {
     let n = settings.resolution as usize;
     let ss = (settings.supersampling as f64).sqrt().round().max(1.0) as usize;
-    let segs = build_segments(fabric);
-    let grid = build_grid(fabric.tile, &segs);
+    let (segs, caps) = build_segments(fabric);
+    let grid = build_grid(fabric.tile, &segs, &caps);
+    let culls: Vec<Cull> = segs
+        .par_iter()
+        .zip(caps)
+        .map(|(s, c)| Cull::new(s, c))
+        .collect();
     let (zmin, zmax) = z_extent(&segs);
-    let mut front = SideMaps::new(n * n);
-    let mut back = SideMaps::new(n * n);
-    back.normal.iter_mut().for_each(|v| *v = [0.0, 0.0, -1.0]);
+    // Zeroed memory is mapped lazily, so the threads that store the texels also fault the
+    // pages in, in parallel (filling the defaults here would be one serial pass over 3 GB at
+    // 4096²); `store` writes every field of every texel.
+    let mut front = zeroed_side(n * n);
+    let mut back = zeroed_side(n * n);
     let consts: Vec<YarnConst> = fabric.yarns.iter().map(YarnConst::new).collect();
     let ctx = Ctx {
         fabric,
         consts: &consts,
         segs: &segs,
+        culls: &culls,
         grid: &grid,
         n,
         ss,
     };
     let done = AtomicUsize::new(0);
-    let rows: Vec<(Vec<Texel>, Vec<Texel>)> = (0..n)
+    // Each texel row of both sides is written in place by the thread that computes it.
+    rows_mut(&mut front, n)
         .into_par_iter()
-        .map(|j| {
-            let mut f = Vec::with_capacity(n);
-            let mut b = Vec::with_capacity(n);
+        .zip(rows_mut(&mut back, n))
+        .enumerate()
+        .for_each(|(j, (mut rf, mut rb))| {
+            let mut scratch = Box::new([[(0u32, 0.0f64, DVec3::ZERO); 64]; 2]);
             for i in 0..n {
-                let (tf, tb) = ctx.texel(i, j);
-                f.push(tf);
-                b.push(tb);
+                let (tf, tb) = ctx.texel(i, j, &mut scratch);
+                store(&mut rf, i, tf, fabric, zmin, 1.0);
+                store(&mut rb, i, tb, fabric, zmax, -1.0);
             }
             done.fetch_add(1, Ordering::Relaxed);
             progress(1);
-            (f, b)
-        })
-        .collect();
-    for (j, (rf, rb)) in rows.into_iter().enumerate() {
-        for (i, (tf, tb)) in rf.into_iter().zip(rb).enumerate() {
-            let k = j * n + i;
-            store(&mut front, k, tf, fabric, zmin);
-            store(&mut back, k, tb, fabric, zmax);
-        }
-    }
+        });
     Maps {
         resolution: settings.resolution,
         tile_mm: [fabric.tile.x as f32, fabric.tile.y as f32],
@@ -183,6 +158,9 @@ pub fn rasterise(
         back,
     }
 }
+
+/// A hit's yarn, arc length along it, and normal.
+type HitRecord = (u32, f64, DVec3);
 
 /// The result for one texel and side.
 #[derive(Debug, Clone, Copy)]
@@ -198,10 +176,85 @@ struct Texel {
     tangent: DVec3,
 }
 
-fn store(m: &mut SideMaps, k: usize, t: Texel, fabric: &Fabric, gap_height: f64) {
+/// One texel row of one side's maps, borrowed field by field.
+struct RowMut<'a> {
+    tangent: &'a mut [[f32; 3]],
+    normal: &'a mut [[f32; 3]],
+    height: &'a mut [f32],
+    id: &'a mut [u32],
+    ply: &'a mut [u32],
+    coverage: &'a mut [f32],
+    k_rs: &'a mut [[f32; 3]],
+    k_rd: &'a mut [[f32; 3]],
+    k_ts: &'a mut [[f32; 3]],
+    k_td: &'a mut [[f32; 3]],
+    params: &'a mut [[f32; 3]],
+}
+
+/// The rows of `m`, `n` texels each, in image order.
+fn rows_mut(m: &mut SideMaps, n: usize) -> Vec<RowMut<'_>> {
+    let tangent = m.tangent.chunks_mut(n);
+    let mut normal = m.normal.chunks_mut(n);
+    let mut height = m.height.chunks_mut(n);
+    let mut id = m.id.chunks_mut(n);
+    let mut ply = m.ply.chunks_mut(n);
+    let mut coverage = m.coverage.chunks_mut(n);
+    let mut k_rs = m.k_rs.chunks_mut(n);
+    let mut k_rd = m.k_rd.chunks_mut(n);
+    let mut k_ts = m.k_ts.chunks_mut(n);
+    let mut k_td = m.k_td.chunks_mut(n);
+    let mut params = m.params.chunks_mut(n);
+    let mut rows = Vec::with_capacity(n);
+    for t in tangent {
+        rows.push(RowMut {
+            tangent: t,
+            normal: normal.next().expect("every field has n rows"),
+            height: height.next().expect("every field has n rows"),
+            id: id.next().expect("every field has n rows"),
+            ply: ply.next().expect("every field has n rows"),
+            coverage: coverage.next().expect("every field has n rows"),
+            k_rs: k_rs.next().expect("every field has n rows"),
+            k_rd: k_rd.next().expect("every field has n rows"),
+            k_ts: k_ts.next().expect("every field has n rows"),
+            k_td: k_td.next().expect("every field has n rows"),
+            params: params.next().expect("every field has n rows"),
+        });
+    }
+    rows
+}
+
+/// Maps of `n` texels, every value zero.
+fn zeroed_side(n: usize) -> SideMaps {
+    SideMaps {
+        tangent: vec![[0.0; 3]; n],
+        normal: vec![[0.0; 3]; n],
+        height: vec![0.0; n],
+        id: vec![0; n],
+        ply: vec![0; n],
+        coverage: vec![0.0; n],
+        k_rs: vec![[0.0; 3]; n],
+        k_rd: vec![[0.0; 3]; n],
+        k_ts: vec![[0.0; 3]; n],
+        k_td: vec![[0.0; 3]; n],
+        params: vec![[0.0; 3]; n],
+    }
+}
+
+/// Writes texel `k` of a row: every field, so that the maps need no defaults beforehand. A gap
+/// gets the side's flat normal (`side_z` = ±1), tangent +x, `gap_height`, and zeros.
+fn store(m: &mut RowMut, k: usize, t: Texel, fabric: &Fabric, gap_height: f64, side_z: f32) {
     m.coverage[k] = t.hits as f32 / t.samples.max(1) as f32;
     if t.hits == 0 {
         m.height[k] = gap_height as f32;
+        m.normal[k] = [0.0, 0.0, side_z];
+        m.tangent[k] = [1.0, 0.0, 0.0];
+        m.id[k] = 0;
+        m.ply[k] = 0;
+        m.k_rs[k] = [0.0; 3];
+        m.k_rd[k] = [0.0; 3];
+        m.k_ts[k] = [0.0; 3];
+        m.k_td[k] = [0.0; 3];
+        m.params[k] = [0.0; 3];
         return;
     }
     let nrm = t
@@ -235,13 +288,17 @@ struct Ctx<'a> {
     fabric: &'a Fabric,
     consts: &'a [YarnConst],
     segs: &'a [Segment],
+    culls: &'a [Cull],
     grid: &'a Grid,
     n: usize,
     ss: usize,
 }
 
 impl Ctx<'_> {
-    fn texel(&self, i: usize, j: usize) -> (Texel, Texel) {
+    /// Texel `(i, j)` of both sides; `hits` is scratch space for the hits' yarn, arc length and
+    /// normal per side (at most 64 samples per texel), reused from texel to texel: only the
+    /// entries this texel writes are read.
+    fn texel(&self, i: usize, j: usize, hits: &mut [[HitRecord; 64]; 2]) -> (Texel, Texel) {
         let tile = self.fabric.tile;
         let n = self.n as f64;
         let ss = self.ss;
@@ -258,9 +315,7 @@ impl Ctx<'_> {
         let mut back = front;
         let mut best_front = (f64::INFINITY, None);
         let mut best_back = (f64::INFINITY, None);
-        // Yarn, arc length and normal of every hit, per side (at most 64 samples per texel).
-        let mut hits_front = [(0u32, 0.0f64, DVec3::ZERO); 64];
-        let mut hits_back = [(0u32, 0.0f64, DVec3::ZERO); 64];
+        let [hits_front, hits_back] = hits;
         for sy in 0..ss {
             for sx in 0..ss {
                 let fu = (sx as f64 + 0.5) / ss as f64;
@@ -271,8 +326,8 @@ impl Ctx<'_> {
                 let centre_dist = (fu - 0.5).powi(2) + (fv - 0.5).powi(2);
                 let (top, bottom) = self.query(p);
                 for (hit, sign, acc, best, list) in [
-                    (top, 1.0, &mut front, &mut best_front, &mut hits_front),
-                    (bottom, -1.0, &mut back, &mut best_back, &mut hits_back),
+                    (top, 1.0, &mut front, &mut best_front, &mut *hits_front),
+                    (bottom, -1.0, &mut back, &mut best_back, &mut *hits_back),
                 ] {
                     let Some(hit) = hit else { continue };
                     let (nrm, ply) = self.shade(&hit, sign);
@@ -294,18 +349,20 @@ impl Ctx<'_> {
         // yarn widths of arc length: a knit's course passes a texel more than once); fiber
         // tangent from the representative alone.
         for (acc, best, list) in [
-            (&mut front, best_front, &hits_front),
-            (&mut back, best_back, &hits_back),
+            (&mut front, best_front, &*hits_front),
+            (&mut back, best_back, &*hits_back),
         ] {
             if let (_, Some((hit, nrm))) = best {
                 let s = &self.segs[hit.seg as usize];
-                let axis = (s.b - s.a) / s.len3;
+                let axis = s.axis;
                 acc.tangent = fiber_tangent(&self.consts[s.yarn as usize], axis, nrm);
                 let s_rep = s.s0 + hit.t * s.len3;
                 let reach = 4.0 * s.half_width;
                 let period = self.consts[s.yarn as usize].length;
                 let near = |s1: f64| {
-                    let d = (s1 - s_rep).abs() % period;
+                    let d = (s1 - s_rep).abs();
+                    // (`%` is a slow libm call, and the arc lengths rarely differ by a period.)
+                    let d = if d < period { d } else { d % period };
                     d.min(period - d) < reach
                 };
                 acc.normal_sum = list[..acc.hits as usize]
@@ -327,43 +384,66 @@ impl Ctx<'_> {
         let mut bottom: Option<Hit> = None;
         let c = cy * g.nx + cx;
         for &si in &g.indices[g.offsets[c] as usize..g.offsets[c + 1] as usize] {
+            // Most of a cell's segments end before or start after `p`: that is decided from
+            // one cache line, and only the others' full records are read.
+            let cull = &self.culls[si as usize];
+            let q = self.nearest_image(p, cull.mid);
+            let along = (q - cull.a2).dot(cull.dir2);
+            // Past its ends a segment only answers within its cap reach (the outer side of a
+            // bend): elsewhere the neighbouring segment's body does, so results do not depend
+            // on the grid.
+            if along < -cull.cap_reach || along > cull.len2 + cull.cap_reach {
+                continue;
+            }
             let s = &self.segs[si as usize];
-            let q = self.nearest_image(p, s);
-            let Some((x, t, e, zc)) = local(s, q) else {
+            let Some((x, t, e, zc)) = local(s, q, along) else {
                 continue;
             };
             let y = &self.consts[s.yarn as usize];
+            // acos(x) and the ply phase, shared by both sides and computed only if needed.
+            let mut angles: Option<(f64, f64)> = None;
             for (sign, slot) in [(1.0, &mut top), (-1.0, &mut bottom)] {
                 // The ply bulge only lowers the surface (r ≤ 1): skip if the envelope loses.
                 let bound = zc + sign * s.vert_half * e;
                 if matches!(slot, Some(o) if sign * bound <= sign * o.h) {
                     continue;
                 }
-                let (r, _, _) = ply_profile(y, s, x, t, sign);
-                let h = zc + sign * s.vert_half * r * e;
+                let profile = if y.plies <= 1 {
+                    (1.0, 0, 0.0)
+                } else {
+                    let (acos_x, phase) =
+                        *angles.get_or_insert_with(|| (acos(x), y.rate * (s.s0 + t * s.len3)));
+                    ply_profile(y, acos_x, phase, sign)
+                };
+                let h = zc + sign * s.vert_half * profile.0 * e;
                 let better = match slot {
                     None => true,
                     Some(o) => sign * h > sign * o.h,
                 };
                 if better {
-                    *slot = Some(Hit { h, seg: si, x, t });
+                    *slot = Some(Hit {
+                        h,
+                        seg: si,
+                        x,
+                        t,
+                        profile,
+                    });
                 }
             }
         }
         (top, bottom)
     }
 
-    /// `p` shifted by whole tiles to lie nearest the segment.
-    fn nearest_image(&self, p: DVec2, s: &Segment) -> DVec2 {
+    /// `p` shifted by whole tiles to lie nearest a segment's midpoint `mid`.
+    fn nearest_image(&self, p: DVec2, mid: DVec2) -> DVec2 {
         let tile = self.fabric.tile;
-        let mid = s.a2 + s.dir2 * (0.5 * s.len2);
         let d = mid - p;
         let mut q = p;
         if d.x.abs() > 0.5 * tile.x {
-            q.x += tile.x * (d.x / tile.x).round();
+            q.x += tile.x * round(d.x / tile.x);
         }
         if d.y.abs() > 0.5 * tile.y {
-            q.y += tile.y * (d.y / tile.y).round();
+            q.y += tile.y * round(d.y / tile.y);
         }
         q
     }
@@ -374,7 +454,7 @@ impl Ctx<'_> {
         let y = &self.consts[s.yarn as usize];
         let x = hit.x;
         let e = (1.0 - x * x).max(0.0).sqrt().max(1e-4);
-        let (r, ply, dr_dq) = ply_profile(y, s, x, hit.t, sign);
+        let (r, ply, dr_dq) = hit.profile;
         let dq_dpsi = y.plies as f64 / TAU;
         let a = s.half_width;
         let bv = s.vert_half;
@@ -382,48 +462,19 @@ impl Ctx<'_> {
         let dh_dlat = sign * bv * (-r * x / (e * a)) - bv * dr_dq * dq_dpsi / a;
         let dq_dalong = -dq_dpsi * y.rate * s.len3 / s.len2;
         let dh_dalong = s.slope + sign * bv * e * dr_dq * dq_dalong;
-        let grad = s.perp2 * dh_dlat + s.dir2 * dh_dalong;
+        let grad = s.perp2() * dh_dlat + s.dir2 * dh_dalong;
         let nrm = DVec3::new(-sign * grad.x, -sign * grad.y, sign).normalize();
         (nrm, ply)
     }
 }
 
-/// Lateral coordinate `x ∈ [-1, 1]`, parameter `t`, envelope `e = √(1 − r²)` and centre height
-/// of the closest point of segment `s` to `q`, or `None` if `q` is outside the tube.
-fn local(s: &Segment, q: DVec2) -> Option<(f64, f64, f64, f64)> {
-    let rel = q - s.a2;
-    let along = rel.dot(s.dir2);
-    // Past its ends a segment only answers within its cap reach (the outer side of a bend):
-    // elsewhere the neighbouring segment's body does, so results do not depend on the grid.
-    if along < -s.cap_reach || along > s.len2 + s.cap_reach {
-        return None;
-    }
-    let t = (along / s.len2).clamp(0.0, 1.0);
-    let c = s.a2 + s.dir2 * (t * s.len2);
-    let l = q - c;
-    let r2 = l.length_squared() / (s.half_width * s.half_width);
-    // The outline is closed (with a rounding margin), so abutting yarns leave no seam between
-    // them for a sample to fall through.
-    if r2 > 1.0 + 1e-9 {
-        return None;
-    }
-    let r2 = r2.min(1.0);
-    let x = (l.dot(s.perp2) / s.half_width).clamp(-1.0, 1.0);
-    let e = (1.0 - r2).sqrt();
-    let zc = s.a.z + t * (s.b.z - s.a.z);
-    Some((x, t, e, zc))
-}
-
-/// Radial scale `r`, ply index and `dr/dq` at lateral `x` on the side `sign`.
-fn ply_profile(y: &YarnConst, s: &Segment, x: f64, t: f64, sign: f64) -> (f64, u32, f64) {
+/// Radial scale `r`, ply index and `dr/dq` of a yarn of several plies at lateral `x` on the
+/// side `sign`, from `acos(x)` and the ply phase `rate · s` at arc length `s`.
+fn ply_profile(y: &YarnConst, acos_x: f64, phase: f64, sign: f64) -> (f64, u32, f64) {
     let n = y.plies;
-    if n <= 1 {
-        return (1.0, 0, 0.0);
-    }
     let nf = n as f64;
-    let psi = sign * acos(x);
-    let phase = y.rate * (s.s0 + t * s.len3);
-    let p = ((psi - phase) * nf / TAU).rem_euclid(nf);
+    let psi = sign * acos_x;
+    let p = rem_euclid((psi - phase) * nf / TAU, nf, y.inv_plies);
     let k = (p as u32).min(n - 1);
     let q = p - k as f64;
     let u = 2.0 * q - 1.0;
@@ -433,28 +484,6 @@ fn ply_profile(y: &YarnConst, s: &Segment, x: f64, t: f64, sign: f64) -> (f64, u
     (r, k, dr_dq)
 }
 
-/// `acos` on [-1, 1] to about 2e-8 radians (Abramowitz & Stegun 4.4.46), several times faster
-/// than libm's.
-fn acos(x: f64) -> f64 {
-    let ax = x.abs().min(1.0);
-    let p = ((((((-0.001_262_491_1 * ax + 0.006_670_090_1) * ax - 0.017_088_125_6) * ax
-        + 0.030_891_881_0)
-        * ax
-        - 0.050_174_304_6)
-        * ax
-        + 0.088_978_987_4)
-        * ax
-        - 0.214_598_801_6)
-        * ax
-        + 1.570_796_305_0;
-    let r = (1.0 - ax).sqrt() * p;
-    if x >= 0.0 {
-        r
-    } else {
-        PI - r
-    }
-}
-
 /// Fiber direction on the visible surface: the yarn axis projected into the tangent plane,
 /// turned about the normal by `γ = −(s_p α + s_f β)` (signs +1 for Z, −1 for S). On the front
 /// this makes a Z-twisted warp's strands run up to the right (`/`), and mirrored on the back.
@@ -462,155 +491,4 @@ fn fiber_tangent(y: &YarnConst, axis: DVec3, n: DVec3) -> DVec3 {
     let a = orthogonalise(axis, n);
     let t = a * y.cos_g + n.cross(a) * y.sin_g;
     orthogonalise(t, n)
-}
-
-fn build_segments(fabric: &Fabric) -> Vec<Segment> {
-    let mut segs = Vec::new();
-    for (yi, y) in fabric.yarns.iter().enumerate() {
-        let first = segs.len();
-        let mut s0 = 0.0;
-        for (local, w) in y.points.windows(2).enumerate() {
-            let (a, b) = (w[0], w[1]);
-            let d2 = b.truncate() - a.truncate();
-            let len2 = d2.length();
-            let len3 = (b - a).length();
-            if len3 <= 0.0 {
-                continue;
-            }
-            let dir2 = if len2 > 1e-12 { d2 / len2 } else { DVec2::X };
-            let slope = if len2 > 1e-12 {
-                (b.z - a.z) / len2
-            } else {
-                0.0
-            };
-            let vert = y.half_thickness * (1.0 + slope * slope).sqrt().min(4.0);
-            segs.push(Segment {
-                a,
-                b,
-                a2: a.truncate(),
-                dir2,
-                perp2: DVec2::new(-dir2.y, dir2.x),
-                len2: len2.max(1e-12),
-                len3,
-                s0,
-                slope,
-                half_width: y.half_width,
-                vert_half: vert,
-                local: local as u32,
-                cap_reach: 0.0,
-                yarn: yi as u32,
-            });
-            s0 += len3;
-        }
-        // Cap reach from the bend to each neighbour (the curve is closed).
-        let m = segs.len() - first;
-        for k in 0..m {
-            let cur = segs[first + k];
-            let prev = segs[first + (k + m - 1) % m];
-            let next = segs[first + (k + 1) % m];
-            let reach = |o: &Segment| {
-                let cos = cur.dir2.dot(o.dir2).clamp(-1.0, 1.0);
-                let half = 0.5 * cos.acos();
-                (cur.half_width * half.tan().min(1.0)).min(cur.half_width) + 1e-3 * cur.half_width
-            };
-            segs[first + k].cap_reach = reach(&prev).max(reach(&next));
-        }
-    }
-    segs
-}
-
-fn build_grid(tile: DVec2, segs: &[Segment]) -> Grid {
-    let min_w = segs
-        .iter()
-        .map(|s| s.half_width)
-        .fold(f64::INFINITY, f64::min);
-    let min_w = if min_w.is_finite() {
-        min_w.max(1e-4)
-    } else {
-        1.0
-    };
-    let mut nx = ((2.0 * tile.x / min_w) as usize).clamp(1, GRID_AXIS_MAX);
-    let mut ny = ((2.0 * tile.y / min_w) as usize).clamp(1, GRID_AXIS_MAX);
-    while nx * ny > GRID_CELLS_MAX {
-        nx = nx.div_ceil(2);
-        ny = ny.div_ceil(2);
-    }
-    let cell = DVec2::new(tile.x / nx as f64, tile.y / ny as f64);
-    // Each segment's cells, as a range of the periodic grid (visited twice: count, then fill).
-    let ranges: Vec<(i64, i64, i64, i64)> = segs
-        .iter()
-        .map(|s| {
-            // The tube's footprint is the segment's rectangle, widened by the half width
-            // across and by the cap reach along (only the outer side of a bend needs the
-            // round cap).
-            let b2 = s.a2 + s.dir2 * s.len2;
-            let across = s.perp2 * s.half_width;
-            let along = s.dir2 * s.cap_reach;
-            let corners = [
-                s.a2 - along + across,
-                s.a2 - along - across,
-                b2 + along + across,
-                b2 + along - across,
-            ];
-            let p0 = corners.iter().fold(DVec2::INFINITY, |m, c| m.min(*c));
-            let p1 = corners.iter().fold(DVec2::NEG_INFINITY, |m, c| m.max(*c));
-            let (i0, i1) = (
-                (p0.x / cell.x).floor() as i64,
-                (p1.x / cell.x).floor() as i64,
-            );
-            let (j0, j1) = (
-                (p0.y / cell.y).floor() as i64,
-                (p1.y / cell.y).floor() as i64,
-            );
-            // A footprint wider than the tile covers every cell once: clamp the ranges so
-            // that each cell is visited at most once, whatever the footprint's size.
-            (
-                i0,
-                i1.min(i0 + nx as i64 - 1),
-                j0,
-                j1.min(j0 + ny as i64 - 1),
-            )
-        })
-        .collect();
-    let cell_of =
-        |i: i64, j: i64| (j.rem_euclid(ny as i64) as usize) * nx + i.rem_euclid(nx as i64) as usize;
-    let mut counts = vec![0u32; nx * ny + 1];
-    for &(i0, i1, j0, j1) in &ranges {
-        for j in j0..=j1 {
-            for i in i0..=i1 {
-                counts[cell_of(i, j) + 1] += 1;
-            }
-        }
-    }
-    for c in 1..counts.len() {
-        counts[c] += counts[c - 1];
-    }
-    let offsets = counts;
-    let mut fill = offsets.clone();
-    let mut indices = vec![0u32; *offsets.last().expect("one more than the cells") as usize];
-    for (k, &(i0, i1, j0, j1)) in ranges.iter().enumerate() {
-        for j in j0..=j1 {
-            for i in i0..=i1 {
-                let c = cell_of(i, j);
-                indices[fill[c] as usize] = k as u32;
-                fill[c] += 1;
-            }
-        }
-    }
-    Grid {
-        offsets,
-        indices,
-        nx,
-        ny,
-        cell,
-    }
-}
-
-fn z_extent(segs: &[Segment]) -> (f64, f64) {
-    segs.iter()
-        .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), s| {
-            let zl = s.a.z.min(s.b.z) - s.vert_half;
-            let zh = s.a.z.max(s.b.z) + s.vert_half;
-            (lo.min(zl), hi.max(zh))
-        })
 }
