@@ -138,7 +138,6 @@ pub fn read_exr(path: &Path) -> Result<FlatImage, BundleError> {
         .all_channels()
         .all_layers()
         .all_attributes()
-        .non_parallel()
         .from_buffered(std::io::Cursor::new(head))
         .map_err(|e| {
             BundleError::invalid(

@@ -17,6 +17,7 @@
 use std::fs;
 use std::path::{Path, PathBuf};
 
+use clothc_bundle::exr_write::{write_parts, Packing, Part, Samples};
 use clothc_bundle::{BundleError, Manifest, PartRecord, Stage, FORMAT_VERSION};
 use exr::prelude::*;
 use serde::{Deserialize, Serialize};
@@ -216,30 +217,25 @@ fn io(path: &Path, e: impl std::fmt::Display) -> BundleError {
     }
 }
 
-fn encoding() -> Encoding {
-    Encoding {
-        compression: Compression::ZIP16,
-        blocks: Blocks::ScanLines,
-        line_order: LineOrder::Increasing,
-    }
-}
-
+/// A part of `precompute.exr`. Per-texel lobes and horizons are fitted floats, noise to deflate
+/// (stored raw, as the maps' geometry is); the small A_G tables are zipped.
 fn layer(
     name: &str,
     w: usize,
     h: usize,
+    packing: Packing,
     channels: Vec<(String, Vec<f32>)>,
-) -> Layer<AnyChannels<FlatSamples>> {
-    let ch: SmallVec<[AnyChannel<FlatSamples>; 4]> = channels
-        .into_iter()
-        .map(|(n, d)| AnyChannel::new(n.as_str(), FlatSamples::F32(d)))
-        .collect();
-    Layer::new(
-        Vec2(w, h),
-        LayerAttributes::named(name),
-        encoding(),
-        AnyChannels::sort(ch),
-    )
+) -> Part<'static> {
+    Part {
+        name: name.to_string(),
+        width: w,
+        height: h,
+        packing,
+        channels: channels
+            .into_iter()
+            .map(|(n, d)| (n, Samples::f32_owned(d)))
+            .collect(),
+    }
 }
 
 fn visibility_channels(p: &SidePre) -> Vec<(String, Vec<f32>)> {
@@ -268,6 +264,7 @@ pub fn write_exr(path: &Path, pre: &Precomputed) -> Result<(), BundleError> {
             &format!("{side}.visibility"),
             n,
             n,
+            Packing::Raw,
             visibility_channels(p),
         ));
         let t = |t: &AgTable| {
@@ -276,7 +273,13 @@ pub fn write_exr(path: &Path, pre: &Precomputed) -> Result<(), BundleError> {
                 ("F".to_string(), t.f.clone()),
             ]
         };
-        layers.push(layer(&format!("{side}.ag"), s.ag_phi, s.ag_theta, t(&p.ag)));
+        layers.push(layer(
+            &format!("{side}.ag"),
+            s.ag_phi,
+            s.ag_theta,
+            Packing::Zip,
+            t(&p.ag),
+        ));
         if s.exact {
             let (Some(te), Some(hz)) = (&p.ag_exact, &p.horizons) else {
                 return Err(invalid(path, "exact data requested but not computed"));
@@ -285,6 +288,7 @@ pub fn write_exr(path: &Path, pre: &Precomputed) -> Result<(), BundleError> {
                 &format!("{side}.ag_exact"),
                 s.ag_phi,
                 s.ag_theta,
+                Packing::Zip,
                 t(te),
             ));
             let ch = horizon_channels(s.azimuths)
@@ -299,17 +303,10 @@ pub fn write_exr(path: &Path, pre: &Precomputed) -> Result<(), BundleError> {
                     )
                 })
                 .collect();
-            layers.push(layer(&format!("{side}.horizon"), n, n, ch));
+            layers.push(layer(&format!("{side}.horizon"), n, n, Packing::Raw, ch));
         }
     }
-    let image = Image::from_layers(
-        ImageAttributes::new(IntegerBounds::from_dimensions(Vec2(n, n))),
-        layers,
-    );
-    image
-        .write()
-        .to_file(path)
-        .map_err(|e| io(path, format!("cannot write the EXR: {e}")))
+    write_parts(path, (n, n), &layers)
 }
 
 /// Writes a precompute bundle atomically: nothing appears at `dest` unless all of it is written.
