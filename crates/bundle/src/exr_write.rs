@@ -126,10 +126,13 @@ impl<'a> Samples<'a> {
             le: impl Fn(T) -> [u8; 4],
         ) {
             let rows = &data[start * stride..(start + count) * stride];
-            out.reserve(4 * count);
-            // `chunks_exact` keeps the loop free of bounds checks and steps (a `step_by`
-            // iterator was a tenth of a large compile's write).
-            out.extend(rows.chunks_exact(stride).flat_map(|t| le(t[offset])));
+            let at = out.len();
+            out.resize(at + 4 * count, 0);
+            // Exact-size chunks on both sides keep the loop free of bounds checks and of
+            // `Vec` growth (an iterator of bytes was a seventh of a large compile's write).
+            for (o, t) in out[at..].chunks_exact_mut(4).zip(rows.chunks_exact(stride)) {
+                o.copy_from_slice(&le(t[offset]));
+            }
         }
         match self {
             Samples::F32 {
@@ -303,12 +306,14 @@ fn zip_compress(raw: &[u8]) -> Vec<u8> {
         *e = pair[0];
         *o = pair[1];
     }
-    let mut prev = t.first().copied().unwrap_or(0);
-    for v in t.iter_mut().skip(1) {
-        let cur = *v;
-        *v = cur.wrapping_sub(prev).wrapping_add(128);
-        prev = cur;
-    }
+    // Out of place, so that the differences vectorise (in place, each waits for the last).
+    let mut d = Vec::with_capacity(n);
+    d.extend(t.first().copied());
+    d.extend(
+        t.windows(2)
+            .map(|w| w[1].wrapping_sub(w[0]).wrapping_add(128)),
+    );
+    let t = d;
     miniz_oxide::deflate::compress_to_vec_zlib(&t, 1)
 }
 
