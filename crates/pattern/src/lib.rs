@@ -69,6 +69,7 @@ pub fn load(path: &Path) -> Result<Loaded, PatternError> {
             yarns: Default::default(),
             warp_sequence: Vec::new(),
             weft_sequence: Vec::new(),
+            threads: None,
             output: Default::default(),
         });
         return Ok(Loaded {
@@ -116,7 +117,13 @@ pub fn load_str(text: &str, name: &str, base: &Path) -> Result<Loaded, PatternEr
                 }
                 e
             })?;
-            let (dtext, d) = wif::parse_wif_bytes(&dbytes, &dname)?;
+            let (dtext, mut d) = wif::parse_wif_bytes_whole(&dbytes, &dname)?;
+            if let PatternSpec::Woven(w) = &spec {
+                if let Some(t) = &w.threads {
+                    crop_draft(&mut d, t, text, name, &dname)?;
+                }
+            }
+            let d = d.reduce_to_repeat(&dname);
             Some((
                 SourceFile {
                     name: rel.clone(),
@@ -125,7 +132,23 @@ pub fn load_str(text: &str, name: &str, base: &Path) -> Result<Loaded, PatternEr
                 d,
             ))
         }
-        _ => None,
+        _ => {
+            if let PatternSpec::Woven(w) = &spec {
+                if w.threads.is_some() {
+                    let mut d = Diagnostic::new(
+                        name,
+                        "`threads` crops a WIF draft, but this weave is not `Wif(\"file.wif\")`"
+                            .to_string(),
+                    )
+                    .field("threads");
+                    if let Some((l, c)) = parse::locate_field(text, &["threads"]) {
+                        d = d.at(text, l, c);
+                    }
+                    return Err(d.into());
+                }
+            }
+            None
+        }
     };
     Ok(Loaded {
         spec,
@@ -135,6 +158,45 @@ pub fn load_str(text: &str, name: &str, base: &Path) -> Result<Loaded, PatternEr
         },
         draft,
     })
+}
+
+/// Applies a pattern's `threads` crop to its draft, refusing ranges outside the draft with the
+/// field located in the pattern.
+fn crop_draft(
+    d: &mut wif::WifDraft,
+    t: &spec::ThreadsSpec,
+    text: &str,
+    name: &str,
+    draft_name: &str,
+) -> Result<(), PatternError> {
+    let mut ranges = [(1, d.warp.count), (1, d.weft.count)];
+    for (k, (set, given, count, what)) in [
+        ("warp", t.warp, d.warp.count, "warp threads"),
+        ("weft", t.weft, d.weft.count, "picks"),
+    ]
+    .into_iter()
+    .enumerate()
+    {
+        let Some((first, last)) = given else { continue };
+        let (first, last) = (first as usize, last as usize);
+        if first < 1 || last < first || last > count {
+            let mut diag = Diagnostic::new(
+                name,
+                format!(
+                    "threads.{set} = ({first}, {last}) is out of range: the draft {draft_name} \
+                     has {count} {what}, so a crop is (first, last) with 1 ≤ first ≤ last ≤ {count}"
+                ),
+            )
+            .field(format!("threads.{set}"));
+            if let Some((l, c)) = parse::locate_field(text, &["threads", set]) {
+                diag = diag.at(text, l, c);
+            }
+            return Err(diag.into());
+        }
+        ranges[k] = (first, last);
+    }
+    d.crop(ranges[0], ranges[1], draft_name);
+    Ok(())
 }
 
 fn read_bytes(path: &Path, name: &str) -> Result<Vec<u8>, PatternError> {

@@ -35,6 +35,13 @@
 //! )
 //! ```
 //!
+//! A WIF draft larger than one tile may be (4096 threads a set, 262 144 crossings) is cropped
+//! with `threads`, numbered from 1 as in the draft:
+//!
+//! ```ron
+//! Woven(weave: Wif("big.wif"), threads: (warp: (1, 512), weft: (1, 480)))
+//! ```
+//!
 //! Conventions:
 //! - Angles are in degrees, lengths in millimetres, colours are linear RGB albedos in [0, 1].
 //! - `Matrix` rows are written as they appear in the cloth seen from the front: the first string
@@ -94,9 +101,25 @@ pub struct WovenSpec {
     /// Yarn names for successive weft picks, repeated across the tile.
     #[serde(default)]
     pub weft_sequence: Vec<String>,
+    /// A crop of a `Wif(..)` draft: the warp threads and picks to keep, first and last,
+    /// numbered from 1 as the draft numbers them: `threads: (warp: (1, 400), weft: (1, 300))`
+    /// (either set may be left out: all its threads). For drafts larger than one tile may be;
+    /// the crop is taken before the search for a repeat.
+    #[serde(default)]
+    pub threads: Option<ThreadsSpec>,
     /// Rasterisation settings.
     #[serde(default)]
     pub output: OutputSpec,
+}
+
+/// Which threads of a WIF draft to keep (see [`WovenSpec::threads`]).
+#[derive(Debug, Clone, Copy, Deserialize, PartialEq, Default)]
+#[serde(deny_unknown_fields)]
+pub struct ThreadsSpec {
+    #[serde(default)]
+    pub warp: Option<(u32, u32)>,
+    #[serde(default)]
+    pub weft: Option<(u32, u32)>,
 }
 
 /// A weave structure.

@@ -66,8 +66,11 @@
 //! colours, spacing and thickness ([`WifDraft::repeat`]); where the draft holds that period at
 //! least twice, one period is the tile (with a warning saying so). A draft that does not repeat
 //! is its own tile, up to the compiler's size check (`MAX_THREADS` threads per set,
-//! `MAX_CROSSINGS` crossings: it bounds the compile's memory and time); beyond it the error
-//! names the thread counts and the limit.
+//! `MAX_CROSSINGS` crossings, 4096 and 262 144: it bounds the compile's memory and time); beyond
+//! it the error names the thread counts and the limit, and suggests a crop that fits. A RON
+//! pattern crops a draft with `threads: (warp: (first, last), weft: (first, last))`, numbered
+//! from 1 as the draft numbers them ([`WifDraft::crop`], with a warning); the crop comes before
+//! the search for a repeat.
 //!
 //! Messages name the file, section and line, and quote values visibly ([`shown`]: `blank
 //! value`, `U+FEFF` for an invisible character, long values cut).
@@ -286,19 +289,31 @@ impl<'a> Reader<'a> {
     }
 }
 
-/// Parses a WIF file's bytes ([`decode`], then [`parse_wif`]). `file` is used in messages.
+/// Parses a WIF file's bytes ([`decode`], then [`parse_wif`]) and reduces the draft to its
+/// repeat. `file` is used in messages.
 pub fn parse_wif_bytes(bytes: &[u8], file: &str) -> Result<(String, WifDraft), Diagnostic> {
+    let (text, d) = parse_wif_bytes_whole(bytes, file)?;
+    Ok((text, d.reduce_to_repeat(file)))
+}
+
+/// [`parse_wif_bytes`] without the reduction to a repeat (for a crop, which comes first).
+pub fn parse_wif_bytes_whole(bytes: &[u8], file: &str) -> Result<(String, WifDraft), Diagnostic> {
     let (text, warning) = decode(bytes);
-    let mut d = parse_wif(&text, file)?;
+    let mut d = parse_wif_whole(&text, file)?;
     if let Some(w) = warning {
         d.warnings.insert(0, format!("{file}: {w}"));
     }
     Ok((text, d))
 }
 
-/// Parses WIF text (LF, CRLF or CR line ends; a leading byte-order mark is skipped). `file` is
-/// used in messages.
+/// Parses WIF text (LF, CRLF or CR line ends; a leading byte-order mark is skipped) and reduces
+/// the draft to its repeat. `file` is used in messages.
 pub fn parse_wif(src: &str, file: &str) -> Result<WifDraft, Diagnostic> {
+    Ok(parse_wif_whole(src, file)?.reduce_to_repeat(file))
+}
+
+/// [`parse_wif`] without the reduction to a repeat.
+pub fn parse_wif_whole(src: &str, file: &str) -> Result<WifDraft, Diagnostic> {
     let owned;
     let src = if src.contains('\r') || src.starts_with('\u{feff}') {
         owned = normalize_line_ends(src.strip_prefix('\u{feff}').unwrap_or(src));
@@ -581,7 +596,7 @@ pub fn parse_wif(src: &str, file: &str) -> Result<WifDraft, Diagnostic> {
     }
     warp.colors.resize(warp.count, None);
     weft.colors.resize(weft.count, None);
-    let mut d = WifDraft {
+    let d = WifDraft {
         shafts,
         treadles,
         rising_shed,
@@ -593,8 +608,18 @@ pub fn parse_wif(src: &str, file: &str) -> Result<WifDraft, Diagnostic> {
         treadling,
         warnings: r.warnings.into_inner(),
     };
-    let (pw, pp) = d.repeat();
-    if (pw, pp) != (d.warp.count, d.weft.count) {
+    Ok(d)
+}
+
+impl WifDraft {
+    /// Reduces the draft to its smallest repeat ([`WifDraft::repeat`]) where it holds one at
+    /// least twice, with a warning saying so. `file` is used in the warning.
+    pub fn reduce_to_repeat(mut self, file: &str) -> Self {
+        let d = &mut self;
+        let (pw, pp) = d.repeat();
+        if (pw, pp) == (d.warp.count, d.weft.count) {
+            return self;
+        }
         let mut parts = Vec::new();
         if pw < d.warp.count {
             parts.push(format!(
@@ -611,8 +636,37 @@ pub fn parse_wif(src: &str, file: &str) -> Result<WifDraft, Diagnostic> {
             parts.join(" and ")
         ));
         d.keep_first(pw, pp);
+        self
     }
-    Ok(d)
+
+    /// Keeps warp threads `warp.0..=warp.1` and picks `weft.0..=weft.1`, numbered from 1 as the
+    /// draft numbers them (the caller checks the ranges against the counts), with a warning.
+    pub fn crop(&mut self, warp: (usize, usize), weft: (usize, usize), file: &str) {
+        let (w0, w1) = (warp.0 - 1, warp.1);
+        let (p0, p1) = (weft.0 - 1, weft.1);
+        self.warnings.push(format!(
+            "{file}: cropped to warp threads {}–{} and picks {}–{} of its {} × {} (the pattern's \
+             `threads`)",
+            warp.0, warp.1, weft.0, weft.1, self.warp.count, self.weft.count
+        ));
+        fn part<T: Clone>(v: &mut Vec<T>, a: usize, b: usize) {
+            let end = b.min(v.len());
+            *v = v[a.min(end)..end].to_vec();
+        }
+        let keep = |t: &mut WifThreads, a: usize, b: usize| {
+            t.count = b - a;
+            part(&mut t.colors, a, b);
+            part(&mut t.spacing_mm, a, b);
+            part(&mut t.thickness_mm, a, b);
+        };
+        keep(&mut self.warp, w0, w1);
+        keep(&mut self.weft, p0, p1);
+        self.threading = self.threading[w0..w1].to_vec();
+        self.lifts = self.lifts[p0..p1].to_vec();
+        if !self.treadling.is_empty() {
+            self.treadling = self.treadling[p0..p1.min(self.treadling.len())].to_vec();
+        }
+    }
 }
 
 /// The smallest `p` with `same(i, i mod p)` for every `i < n` (the sequence repeats every `p`

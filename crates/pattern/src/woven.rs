@@ -95,6 +95,12 @@ pub fn lower_woven(
             } else {
                 format!(" (with the pattern's yarn sequences, the tile needs {warps} × {picks})")
             };
+            let w = d.warp.count.min(MAX_THREADS);
+            let p = d.weft.count.min(MAX_THREADS).min(MAX_CROSSINGS / w.max(1));
+            let file = match &spec.weave {
+                Weave::Wif(f) => f.as_str(),
+                _ => "draft.wif",
+            };
             return Err(src
                 .diag(
                     &["weave"],
@@ -102,7 +108,9 @@ pub fn lower_woven(
                         "the draft has {} warp threads × {} picks with no shorter repeat{seqs}: \
                          more than the {MAX_THREADS} threads per set and {MAX_CROSSINGS} \
                          crossings one tile may have (the size check that bounds the compile's \
-                         memory and time); reduce the draft to one repeat in the weaving program",
+                         memory and time); crop it in a RON pattern, e.g. \
+                         `Woven(weave: Wif(\"{file}\"), threads: (warp: (1, {w}), weft: (1, {p})))`, \
+                         or reduce it to one repeat in the weaving program",
                         d.warp.count, d.weft.count
                     ),
                 )
