@@ -1,6 +1,7 @@
 //! Precompute bundles on disk: `NAME.pre/` with `manifest.ron` ([`PrecomputeManifest`]) and
-//! `precompute.exr`, a multi-part OpenEXR file (32-bit float channels, ZIP16 scan lines,
-//! increasing line order, so the same data always gives the same bytes).
+//! `precompute.exr`, a multi-part OpenEXR file (32-bit float channels, increasing line order, so
+//! the same data always gives the same bytes; per-texel parts uncompressed, A_G tables ZIP16;
+//! written by [`clothc_bundle::exr_write`]).
 //!
 //! | part | size | channels |
 //! | --- | --- | --- |
