@@ -50,9 +50,18 @@ pub struct SideMaps {
 impl SideMaps {
     /// Maps of `n` texels, all gap.
     pub fn new(n: usize) -> Self {
+        let mut m = Self::zeroed(n);
+        m.tangent.fill([1.0, 0.0, 0.0]);
+        m.normal.fill([0.0, 0.0, 1.0]);
+        m
+    }
+
+    /// Maps of `n` texels, every value zero. The memory is mapped lazily (a writer that fills
+    /// every texel in parallel also faults the pages in, in parallel).
+    pub fn zeroed(n: usize) -> Self {
         SideMaps {
-            tangent: vec![[1.0, 0.0, 0.0]; n],
-            normal: vec![[0.0, 0.0, 1.0]; n],
+            tangent: vec![[0.0; 3]; n],
+            normal: vec![[0.0; 3]; n],
             height: vec![0.0; n],
             id: vec![0; n],
             ply: vec![0; n],

@@ -123,8 +123,8 @@ pub fn rasterise(
     // Zeroed memory is mapped lazily, so the threads that store the texels also fault the
     // pages in, in parallel (filling the defaults here would be one serial pass over 3 GB at
     // 4096²); `store` writes every field of every texel.
-    let mut front = zeroed_side(n * n);
-    let mut back = zeroed_side(n * n);
+    let mut front = SideMaps::zeroed(n * n);
+    let mut back = SideMaps::zeroed(n * n);
     let consts: Vec<YarnConst> = fabric.yarns.iter().map(YarnConst::new).collect();
     let ctx = Ctx {
         fabric,
@@ -221,23 +221,6 @@ fn rows_mut(m: &mut SideMaps, n: usize) -> Vec<RowMut<'_>> {
         });
     }
     rows
-}
-
-/// Maps of `n` texels, every value zero.
-fn zeroed_side(n: usize) -> SideMaps {
-    SideMaps {
-        tangent: vec![[0.0; 3]; n],
-        normal: vec![[0.0; 3]; n],
-        height: vec![0.0; n],
-        id: vec![0; n],
-        ply: vec![0; n],
-        coverage: vec![0.0; n],
-        k_rs: vec![[0.0; 3]; n],
-        k_rd: vec![[0.0; 3]; n],
-        k_ts: vec![[0.0; 3]; n],
-        k_td: vec![[0.0; 3]; n],
-        params: vec![[0.0; 3]; n],
-    }
 }
 
 /// Writes texel `k` of a row: every field, so that the maps need no defaults beforehand. A gap
