@@ -654,18 +654,17 @@ impl WifDraft {
             *v = v[a.min(end)..end].to_vec();
         }
         let keep = |t: &mut WifThreads, a: usize, b: usize| {
-            t.count = b - a;
+            t.count = b.saturating_sub(a);
             part(&mut t.colors, a, b);
             part(&mut t.spacing_mm, a, b);
             part(&mut t.thickness_mm, a, b);
         };
         keep(&mut self.warp, w0, w1);
         keep(&mut self.weft, p0, p1);
-        self.threading = self.threading[w0..w1].to_vec();
-        self.lifts = self.lifts[p0..p1].to_vec();
-        if !self.treadling.is_empty() {
-            self.treadling = self.treadling[p0..p1.min(self.treadling.len())].to_vec();
-        }
+        part(&mut self.threading, w0, w1);
+        part(&mut self.lifts, p0, p1);
+        // (Empty when the picks come from a lift plan; `part` keeps it so.)
+        part(&mut self.treadling, p0, p1);
     }
 }
 
