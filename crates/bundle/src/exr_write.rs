@@ -36,7 +36,8 @@ use crate::BundleError;
 /// Scan lines per ZIP block (OpenEXR's `ZIP_COMPRESSION`).
 const LINES_PER_BLOCK: usize = 16;
 /// Blocks compressed at once: enough to keep every thread busy, few enough to bound the memory
-/// in flight (at 4096 texels a line and 10 channels, 16 MB).
+/// in flight (ZIP blocks of 16 lines of 4096 texels and 3 channels: 50 MB raw, and twice that
+/// while they are reordered and deflated).
 const BATCH: usize = 64;
 
 /// The samples of one channel: element `offset + k · stride` of `data` is texel `k`.
