@@ -94,9 +94,10 @@ struct Hit {
     profile: (f64, u32, f64),
 }
 
-/// Bytes of memory a compile at `resolution` needs at its peak: the finished maps of both sides
-/// (the rasteriser writes them in place), and as much again for `maps.exr` while it is encoded
-/// (its compressed blocks are never larger than the raw data).
+/// Bytes of memory a compile at `resolution` may need at its peak, an upper bound: the finished
+/// maps of both sides (the rasteriser writes them in place), and as much again for the segment
+/// grid, the pattern's yarns and the writer's blocks in flight. (Measured at 4096² on the
+/// largest real draft, 706 yarns and 4 M segments: 4.3 GB resident of the 6.7 GB estimated.)
 pub fn memory_estimate(resolution: u32) -> u64 {
     let texels = resolution as u64 * resolution as u64;
     let per_texel_maps = (3 * 4 + 3 * 4 + 4 + 4 + 4 + 4 + 5 * 3 * 4) as u64;
