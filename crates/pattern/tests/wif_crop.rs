@@ -1,7 +1,7 @@
 //! Drafts larger than one tile: refused with what to do, and cropped with a pattern's
 //! `threads`. The draft is made here (8 shafts, 8 treadles, pseudo-random threading and
 //! treadling, so it has no shorter repeat), and the expected drawdown is computed from the
-//! generated threading × tie-up × treadling, not by the reader.
+//! generated threading × tie-up × treadling, not by the reader. And files too large to read.
 
 use std::path::Path;
 
@@ -179,4 +179,28 @@ fn a_cropped_draft_is_still_reduced_to_its_repeat() {
             );
         }
     }
+}
+
+/// A path to something endless (a device) or huge is read only up to the documented limit,
+/// then refused with the file named (before, `/dev/zero` as a draft read 2 GB first).
+#[cfg(unix)]
+#[test]
+fn an_endless_file_is_refused_at_the_size_limit() {
+    let mb = clothc_pattern::MAX_PATTERN_FILE_BYTES >> 20;
+    let e = clothc_pattern::load(Path::new("/dev/zero"))
+        .map(|_| ())
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("/dev/zero"), "{e}");
+    assert!(e.contains(&format!("larger than the {mb} MiB")), "{e}");
+    let dir = tempfile::tempdir().unwrap();
+    let e = clothc_pattern::load_str(r#"Woven(weave: Wif("/dev/zero"))"#, "p.ron", dir.path())
+        .map(|_| ())
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains(&format!("larger than the {mb} MiB")), "{e}");
+    assert!(
+        e.contains("the draft `/dev/zero` is referenced here"),
+        "{e}"
+    );
 }
