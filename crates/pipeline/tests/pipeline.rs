@@ -4,13 +4,8 @@
 use clothc_pipeline::{run_pipeline, RunOptions};
 use std::path::{Path, PathBuf};
 
-const PATTERN: &str = r#"Woven(
-    name: "tiny plain",
-    weave: Plain,
-    warp: (spacing: PerCm(20.0), width: 0.4, thickness: 0.2),
-    weft: (spacing: PerCm(20.0), width: 0.4, thickness: 0.2),
-    output: (resolution: 32, supersampling: 1),
-)"#;
+mod common;
+use common::PATTERN;
 
 fn scene(camera_z: f32) -> String {
     format!(

@@ -6,13 +6,8 @@ use clothc_pipeline::quality::Quality;
 use clothc_pipeline::{run_pipeline, RunOptions, RunSummary};
 use std::path::{Path, PathBuf};
 
-const PATTERN: &str = r#"Woven(
-    name: "tiny plain",
-    weave: Plain,
-    warp: (spacing: PerCm(20.0), width: 0.4, thickness: 0.2),
-    weft: (spacing: PerCm(20.0), width: 0.4, thickness: 0.2),
-    output: (resolution: 32, supersampling: 1),
-)"#;
+mod common;
+use common::PATTERN;
 
 const SCENE: &str = r#"Scene(
     camera: (from: (0, 0, 2), to: (0, 0, 0), fov: 30, fov_axis: X),
