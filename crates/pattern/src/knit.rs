@@ -38,6 +38,17 @@
 //! `0.6 d`, the other pushed back as much. The crossing loops are drawn out to span two courses
 //! (2 + 2 cables) or three (3 + 3), their heads rising past the cable row, as the tension of a
 //! real cross pulls them; the cable row's own stitches are knit and cover those heads.
+//!
+//! Limits — what the model lacks for a dense knit: the loop's centreline needs a loop width
+//! of at least 4 yarn diameters (`LoopShape::new`), so at a DK gauge of 22 stitches per
+//! 10 cm the yarn can be at most 1.14 mm, where a relaxed DK yarn is about 2 mm. Real yarn
+//! at that gauge is squeezed where loops press on each other: its plies spread and flatten at
+//! the contacts and stay round between them, and the loops are jammed. Here the cross-section
+//! is one ellipse for the whole yarn (`compression`, the same all along it), with no contact
+//! between yarns, so a dense jersey is approximated by a thinner centreline with a flatter,
+//! wider cross-section (`patterns/jersey-dk-*.ron`: 1.1 mm, compression 0.5). Closer loops
+//! would need a contact model (yarn–yarn collision, e.g. the relaxation of Kaldor et al. 2008
+//! or Yuksel et al. 2012's stitch meshes) and a cross-section that varies along the yarn.
 
 use glam::{DVec2, DVec3};
 

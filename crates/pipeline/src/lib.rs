@@ -22,6 +22,7 @@
 
 pub mod cache;
 mod cached;
+pub mod claims;
 pub mod figure;
 mod outputs;
 pub mod progress;

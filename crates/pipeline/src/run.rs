@@ -181,6 +181,11 @@ fn resolve(pipeline: &Path, spec: &PipelineSpec) -> Paths {
     }
 }
 
+/// The scene file a pipeline spec names, resolved against the pipeline file's directory.
+pub(crate) fn scene_path(pipeline: &Path, spec: &PipelineSpec) -> PathBuf {
+    resolve(pipeline, spec).scene
+}
+
 /// Reads and checks a pipeline file.
 pub fn read_pipeline(path: &Path) -> Result<PipelineSpec, Error> {
     let text = std::fs::read_to_string(path).map_err(|e| Error::Input {

@@ -152,6 +152,21 @@ impl Camera {
         }
     }
 
+    /// The raster position `(x, y)` (pixels, `y` down) where the pinhole camera images the
+    /// world point `p`, or `None` when `p` is not in front of the camera. The inverse of
+    /// [`Camera::ray`] for the ray through the lens centre.
+    pub fn project(&self, p: Vec3) -> Option<Vec2> {
+        let q = p - self.origin;
+        let z = q.dot(self.forward);
+        if !z.is_finite() || z <= 1e-9 * q.length() {
+            return None;
+        }
+        let sx = q.dot(self.right) / z / self.half.x;
+        let sy = q.dot(self.up) / z / self.half.y;
+        let r = Vec2::new((sx + 1.0) / self.inv_size2.x, (1.0 - sy) / self.inv_size2.y);
+        r.is_finite().then_some(r)
+    }
+
     #[inline(always)]
     fn to_world_dir(&self, v: Vec3) -> Vec3 {
         (self.right * v.x + self.up * v.y + self.forward * v.z).normalize()
@@ -168,6 +183,33 @@ mod tests {
 
     fn cam(axis: FovAxis, w: u32, h: u32) -> Camera {
         Camera::new(Vec3::ZERO, -Vec3::Z, Vec3::Y, 90.0, axis, w, h, 0.0, None).unwrap()
+    }
+
+    #[test]
+    fn project_inverts_ray() {
+        let c = Camera::new(
+            Vec3::new(0.3, 1.0, 2.0),
+            Vec3::new(0.0, 0.4, 0.0),
+            Vec3::Y,
+            37.0,
+            FovAxis::Smaller,
+            320,
+            200,
+            0.0,
+            None,
+        )
+        .unwrap();
+        for &(x, y) in &[(0.0, 0.0), (160.0, 100.0), (319.5, 12.25), (3.0, 199.0)] {
+            let r = c.ray(x, y, [0.5, 0.5]);
+            let p = c.project(r.o + r.d * 2.7).unwrap();
+            assert!(
+                (p.x - x).abs() < 1e-3 && (p.y - y).abs() < 1e-3,
+                "{p} vs ({x}, {y})"
+            );
+        }
+        // Behind the camera, or at its centre: not imaged.
+        assert!(c.project(c.origin - (c.forward * 1.0)).is_none());
+        assert!(c.project(c.origin).is_none());
     }
 
     #[test]

@@ -343,6 +343,16 @@ impl Scene {
         build::build(&desc, path, sources)
     }
 
+    /// Builds a scene from a parsed description; `path` names it in errors and anchors its
+    /// relative paths (see [`Scene::load_with`] for `sources`).
+    pub fn from_desc(
+        desc: &SceneDesc,
+        path: &Path,
+        sources: &HashMap<String, ClothSource>,
+    ) -> Result<Scene> {
+        build::build(desc, path, sources)
+    }
+
     /// The camera for an image of `width × height` (the scene's own size unless overridden).
     pub fn camera_for(&self, width: u32, height: u32) -> std::result::Result<Camera, String> {
         let c = &self.camera;

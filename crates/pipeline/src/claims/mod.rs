@@ -1,0 +1,809 @@
+//! `clothc figure --check`: the paper's claims, measured on the figures' own renders.
+//!
+//! The seed's lamp (Fig. 2) and knit (Fig. 1) figures are drawn to show five effects of the
+//! model. This module renders the figure pipelines (`pipelines/compare-lamp-*.ron`,
+//! `pipelines/knit-{1,3}ply.ron`), usually at fewer samples, with two sampler seeds, and
+//! measures each claim on the images; a claim that is lost fails the check. Regions and
+//! scales come from the scenes' geometry ([`geometry`]): the light's projection, the pixels
+//! whose primary ray hits the material named `shade`, `base` or `knit`, the tile's period
+//! in pixels. The measures are in [`measure`]; docs/figures.md gives the figures.
+//!
+//! | claim | pipeline | measured | holds when |
+//! | --- | --- | --- | --- |
+//! | 1. cross highlight around a light behind the shade | compare-lamp-sharp-back | on-arm / off-arm mean luminance in a ring around the light's image, arms along the yarns' image directions | ours ≥ [`ARMS_OURS`], every baseline within [`ARMS_FLAT`] of 1 |
+//! | 2. colour bled onto the base | compare-lamp-smooth-front | the base's mean chromaticity, along the direction of the shade's colour, and luminance | ours differs from every baseline towards the cloth's colour by at least [`BLEED_MIN`] and by more than [`NOISE_SIGMAS`] × the two seeds' difference, and is brighter by more than that |
+//! | 3. weave structure more visible than Irawan and Jin | compare-lamp-sharp-front | the shade's RMS contrast in the band of the weave repeat's fundamental frequencies (a patch at its middle; noise removed with two seeds) | ours > [`WEAVE_MARGIN`] × Irawan; against Jin not shown, reported as open |
+//! | 4. Sadeghi shows the least fine detail | compare-lamp-sharp-front | the same contrast | Sadeghi < every other model |
+//! | 5. 3-ply highlights broken up | knit-1ply, knit-3ply | contrast finer than half a ply of the specular light (the colour axis the dye does not tint) in the highlight's brightest fifth (the highlight: normals facing the half vector of light and camera) | 3-ply ≥ [`PLY_RATIO`] × 1-ply |
+//!
+//! ```no_run
+//! use clothc_pipeline::claims::{check, ClaimsOptions};
+//! let claims = check(&ClaimsOptions { spp: 8, size: Some(256), ..ClaimsOptions::new("pipelines") })?;
+//! for c in &claims { println!("{c}"); }
+//! assert!(claims.iter().all(|c| c.holds));
+//! # Ok::<(), clothc_pipeline::Error>(())
+//! ```
+
+pub mod geometry;
+pub mod measure;
+
+use crate::run::{read_pipeline, run_spec, RunOptions};
+use crate::spec::ClothModel;
+use crate::Error;
+use geometry::View;
+use glam::Vec3;
+use measure::{arms, chroma, lum, mean_rgb, Image};
+use std::collections::BTreeMap;
+use std::fmt;
+use std::path::{Path, PathBuf};
+
+/// Claim 1: ours' on-arm / off-arm luminance ratio must reach this. (Without any
+/// transmission the fibres' reflections of the bulb on the far wall, seen through the gaps,
+/// still make a faint cross: 1.10 at the test's settings, against 1.27 with it.)
+pub const ARMS_OURS: f64 = 1.18;
+/// Claim 1: each baseline's ratio must lie within this of 1 (no arms).
+pub const ARMS_FLAT: f64 = 0.05;
+/// Claim 2: the differences must exceed this many times the seeds' difference.
+pub const NOISE_SIGMAS: f64 = 4.0;
+/// Claim 2: and the base's chromaticity must move at least this far towards the cloth's
+/// colour. (Without transmission, light through the gaps after bouncing inside the warm
+/// shade still tints it, by up to 0.023 at the test's settings, against 0.056–0.077 with
+/// it.)
+pub const BLEED_MIN: f64 = 0.035;
+/// Claim 3: ours' weave contrast must exceed Irawan's by this factor (and Jin's, open).
+pub const WEAVE_MARGIN: f64 = 1.1;
+/// Claim 5: 3-ply's fine contrast in the highlight over 1-ply's must reach this (1.16 at
+/// the test's settings; exactly 1 with the 3-ply yarn knitted as one ply).
+pub const PLY_RATIO: f64 = 1.08;
+
+/// What [`check`] renders and how.
+#[derive(Clone, Debug)]
+pub struct ClaimsOptions {
+    /// The directory holding the figure pipelines (the repository's `pipelines/`).
+    pub pipelines: PathBuf,
+    /// Where the renders go (default `<pipelines>/../out/claims`).
+    pub work: Option<PathBuf>,
+    /// Samples per pixel of every render.
+    pub spp: u32,
+    /// Image width and height of the renders for claims 1 and 2 (default: the scenes' own,
+    /// 512). Claims 3–5 measure the weave and the plies at the figures' own pixel scale, so
+    /// their renders keep the scenes' size.
+    pub size: Option<u32>,
+    /// The two sampler seeds.
+    pub seeds: [u32; 2],
+    /// Map resolution of the knit fabrics (default: the figure's 1024).
+    pub knit_maps: Option<u64>,
+    pub threads: usize,
+    pub verbose: bool,
+    /// Break the model on purpose, to show that a check fails then.
+    pub sabotage: Option<Sabotage>,
+    /// Which claims to measure (1–5; empty: all). Only their pipelines are rendered.
+    pub claims: Vec<u8>,
+    /// The stage cache (default: the pipelines' own, `<pipelines>/../out/cache`).
+    pub cache: Option<PathBuf>,
+}
+
+impl ClaimsOptions {
+    /// The defaults: 32 spp at the figures' own size, seeds 0 and 1.
+    pub fn new(pipelines: impl Into<PathBuf>) -> ClaimsOptions {
+        ClaimsOptions {
+            pipelines: pipelines.into(),
+            work: None,
+            spp: 32,
+            size: None,
+            seeds: [0, 1],
+            knit_maps: None,
+            threads: 0,
+            verbose: false,
+            sabotage: None,
+            claims: Vec::new(),
+            cache: None,
+        }
+    }
+
+    fn wants(&self, claim: u8) -> bool {
+        self.claims.is_empty() || self.claims.contains(&claim)
+    }
+}
+
+/// A deliberate break of the model, for showing that the checks can fail.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Sabotage {
+    /// Every fabric's `k_ts` and `k_td` set to 0 (claims 1 and 2 must fail).
+    NoTransmission,
+    /// Shadowing and masking off (`V ≡ 1`, `A_G ≡ 1`; claim 3 should fail).
+    NoShadowing,
+    /// The 3-ply knit rendered with one ply (claim 5 must fail).
+    OnePly,
+}
+
+impl std::str::FromStr for Sabotage {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        match s {
+            "transmission" => Ok(Sabotage::NoTransmission),
+            "shadowing" => Ok(Sabotage::NoShadowing),
+            "plies" => Ok(Sabotage::OnePly),
+            _ => Err(format!(
+                "unknown sabotage {s:?}: expected transmission, shadowing or plies"
+            )),
+        }
+    }
+}
+
+/// One claim's verdict and the figures behind it.
+#[derive(Clone, Debug)]
+pub struct Claim {
+    pub number: u8,
+    pub title: &'static str,
+    pub holds: bool,
+    /// A part of the claim the figures are known not to show (docs/figures.md says why):
+    /// reported, but not counted in `holds`.
+    pub open: Option<String>,
+    /// The measured values, in words.
+    pub figures: String,
+}
+
+impl fmt::Display for Claim {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(
+            f,
+            "claim {} ({}): {}{}\n    {}",
+            self.number,
+            self.title,
+            if self.holds { "holds" } else { "LOST" },
+            match &self.open {
+                Some(o) => format!("; NOT SHOWN: {o} (open, docs/figures.md)"),
+                None => String::new(),
+            },
+            self.figures.replace('\n', "\n    ")
+        )
+    }
+}
+
+/// One pipeline rendered with two seeds: per model the two images, and per fabric (scene
+/// material) its compiled tile.
+struct Renders {
+    view: View,
+    images: BTreeMap<ClothModel, [Image; 2]>,
+    tiles: BTreeMap<String, Tile>,
+}
+
+/// What the compiled manifest says of a fabric's tile.
+#[derive(Clone, Debug)]
+struct Tile {
+    mm: [f32; 2],
+    /// The mean width of its yarns, mm.
+    yarn_mm: f32,
+    /// The most plies of its yarns.
+    plies: u32,
+    /// The weave's own repeat as a fraction of the tile `(u, v)`: the interlacement's
+    /// smallest period over its size (a tile may hold several repeats, e.g. for ply twist).
+    weave: [f64; 2],
+    /// The first yarn's diffuse albedo.
+    k_rd: [f64; 3],
+}
+
+/// The smallest periods (columns, rows) of an interlacement, as fractions of its size.
+fn weave_repeat(rows: &[String]) -> [f64; 2] {
+    let cells: Vec<Vec<char>> = rows.iter().map(|r| r.chars().collect()).collect();
+    let (nr, nc) = (cells.len(), cells.first().map_or(0, |r| r.len()));
+    if nr == 0 || nc == 0 || cells.iter().any(|r| r.len() != nc) {
+        return [1.0, 1.0];
+    }
+    let cols = (1..=nc)
+        .find(|&p| {
+            nc % p == 0
+                && cells
+                    .iter()
+                    .all(|r| (0..nc).all(|i| r[i] == r[(i + p) % nc]))
+        })
+        .unwrap_or(nc);
+    let rws = (1..=nr)
+        .find(|&p| nr % p == 0 && (0..nr).all(|i| cells[i] == cells[(i + p) % nr]))
+        .unwrap_or(nr);
+    [cols as f64 / nc as f64, rws as f64 / nr as f64]
+}
+
+impl Renders {
+    fn pair(&self, m: ClothModel) -> Result<&[Image; 2], Error> {
+        self.images
+            .get(&m)
+            .ok_or_else(|| Error::Other(format!("the pipeline renders no {} image", m.name())))
+    }
+}
+
+/// Renders the figure pipelines and measures the claims asked for (all five by default),
+/// in order.
+pub fn check(opts: &ClaimsOptions) -> Result<Vec<Claim>, Error> {
+    if let Some(&c) = opts.claims.iter().find(|&&c| !(1..=5).contains(&c)) {
+        return Err(Error::Other(format!(
+            "there is no claim {c}: the claims are numbered 1 to 5"
+        )));
+    }
+    let run = Runner::new(opts)?;
+    let mut out = Vec::new();
+    if opts.wants(1) {
+        out.push(claim_1(
+            &run.render("compare-lamp-sharp-back.ron", opts.size)?,
+        )?);
+    }
+    if opts.wants(2) {
+        out.push(claim_2(
+            &run.render("compare-lamp-smooth-front.ron", opts.size)?,
+        )?);
+    }
+    if opts.wants(3) || opts.wants(4) {
+        let (c3, c4) = claims_3_4(&run.render("compare-lamp-sharp-front.ron", None)?)?;
+        out.extend([c3, c4].into_iter().filter(|c| opts.wants(c.number)));
+    }
+    if opts.wants(5) {
+        let one = run.render("knit-1ply.ron", None)?;
+        let three = run.render("knit-3ply.ron", None)?;
+        out.push(claim_5(&one, &three)?);
+    }
+    Ok(out)
+}
+
+/// Claim 1: the cross around the light seen through the shade.
+fn claim_1(r: &Renders) -> Result<Claim, Error> {
+    let v = &r.view;
+    let (c, radius) = v
+        .first_light()
+        .ok_or_else(|| Error::Other("the sharp back-lit scene has no light".into()))?;
+    let at = v
+        .project(c)
+        .ok_or_else(|| Error::Other("the light is not in front of the camera".into()))?;
+    // Through the centre of the light's pixel (its exact projection may lie on a seam).
+    let (hit, name) = v
+        .hit(at.0.floor() + 0.5, at.1.floor() + 0.5)
+        .ok_or_else(|| Error::Other("the camera sees nothing where the light projects".into()))?;
+    let name = name.to_string();
+    let mask = v.mask(&name);
+    let du = hit.dpdu.normalize();
+    let dv = hit.ns.cross(du);
+    let dirs = [
+        v.image_angle(hit.p, du).unwrap_or(0.0),
+        v.image_angle(hit.p, dv)
+            .unwrap_or(0.5 * std::f64::consts::PI),
+    ];
+    // The ring: from 3 bulb radii (past its disc and the gaps' glints of it) to 80 % of the
+    // way to the shade's edge in the image.
+    let r_px = radius as f64 / (c - v.camera.origin).length() as f64 / v.camera.pixel_spread as f64;
+    let r0 = (3.0 * r_px).max(3.0);
+    let r1 = 0.8 * measure::distance_to_edge(&mask, v.width, v.height, at.0, at.1);
+    if r1 <= r0 + 2.0 {
+        return Err(Error::Other(format!(
+            "the shade around the light's image is too small to measure ({r0:.1} to {r1:.1} px)"
+        )));
+    }
+    let mut figures = format!(
+        "light at pixel ({:.1}, {:.1}) seen through {name:?}; ring {r0:.1}–{r1:.1} px; arms at {:.0}° and {:.0}°; on/off-arm luminance:",
+        at.0,
+        at.1,
+        dirs[0].to_degrees(),
+        dirs[1].to_degrees()
+    );
+    let mut holds = true;
+    for (&m, [a, b]) in &r.images {
+        let img = a.mean_with(b);
+        let arm = arms(&img, &mask, at, dirs, r0, r1)
+            .ok_or_else(|| Error::Other("no pixel of the ring lies on the shade".into()))?;
+        let ok = if m == ClothModel::Clothc {
+            arm.ratio >= ARMS_OURS
+        } else {
+            (arm.ratio - 1.0).abs() <= ARMS_FLAT
+        };
+        holds &= ok;
+        figures += &format!(
+            "\n{}: {:.3} ({:.4} / {:.4}){}",
+            m.label(),
+            arm.ratio,
+            arm.on,
+            arm.off,
+            if ok { "" } else { "  ← fails" }
+        );
+    }
+    figures += &format!("\n(ours ≥ {ARMS_OURS}, baselines within ±{ARMS_FLAT} of 1)");
+    Ok(Claim {
+        number: 1,
+        title: "sharp back light: a cross highlight around the light, from specular transmission",
+        holds: holds && r.images.contains_key(&ClothModel::Clothc) && r.images.len() > 1,
+        open: None,
+        figures,
+    })
+}
+
+/// Claim 2: the shade's colour bled onto the base under smooth front light.
+fn claim_2(r: &Renders) -> Result<Claim, Error> {
+    let v = &r.view;
+    let base = v.mask("base");
+    let shade = v.mask("shade");
+    let [o0, o1] = r.pair(ClothModel::Clothc)?;
+    let none = || Error::Other("the camera sees no `base` or `shade` pixel".into());
+    let (m0, m1) = (
+        mean_rgb(o0, &base).ok_or_else(none)?,
+        mean_rgb(o1, &base).ok_or_else(none)?,
+    );
+    let ours = [0, 1, 2].map(|k| 0.5 * (m0[k] + m1[k]));
+    // The cloth's colour as the image shows it: the shade's mean chromaticity, from grey.
+    let sc = chroma(mean_rgb(&o0.mean_with(o1), &shade).ok_or_else(none)?);
+    let dir = unit([sc[0] - 1.0 / 3.0, sc[1] - 1.0 / 3.0, sc[2] - 1.0 / 3.0]);
+    let along = |c: [f64; 3]| dot(chroma(c), dir);
+    let noise_c = (along(m0) - along(m1)).abs();
+    let noise_l = (lum(m0) - lum(m1)).abs();
+    let mut figures = format!(
+        "base: {} pixels; cloth colour direction ({:.2}, {:.2}, {:.2}); ours: chromaticity along it {:.4} (seeds differ by {noise_c:.5}), luminance {:.4} (seeds differ by {noise_l:.5})",
+        base.iter().filter(|&&b| b).count(),
+        dir[0],
+        dir[1],
+        dir[2],
+        along(ours),
+        lum(ours)
+    );
+    let mut holds = r.images.len() > 1;
+    for (&m, [a, b]) in &r.images {
+        if m == ClothModel::Clothc {
+            continue;
+        }
+        let c = mean_rgb(&a.mean_with(b), &base).ok_or_else(none)?;
+        let dc = along(ours) - along(c);
+        let dl = lum(ours) - lum(c);
+        let ok = dc > BLEED_MIN.max(NOISE_SIGMAS * noise_c) && dl > NOISE_SIGMAS * noise_l;
+        holds &= ok;
+        figures += &format!(
+            "\n{}: chromaticity {:.4} (ours {dc:+.4}), luminance {:.4} (ours {dl:+.4}){}",
+            m.label(),
+            along(c),
+            lum(c),
+            if ok { "" } else { "  ← fails" }
+        );
+    }
+    figures += &format!(
+        "\n(ours warmer than each baseline by at least {BLEED_MIN} and by more than {NOISE_SIGMAS} × the seeds' difference, and brighter by more than that)"
+    );
+    Ok(Claim {
+        number: 2,
+        title: "smooth front light: colour bleeding onto the lamp base through the shade",
+        holds,
+        open: None,
+        figures,
+    })
+}
+
+/// Claims 3 and 4: the weave's contrast on the shade under sharp (raking) front light.
+fn claims_3_4(r: &Renders) -> Result<(Claim, Claim), Error> {
+    let v = &r.view;
+    let shade = v.mask("shade");
+    let t = tile_axes(r, "shade", &shade)?;
+    let weave = &r.tiles["shade"].weave;
+    // The weave repeat's fundamental frequencies along u and v, and a band around them.
+    let (fu, fv) = (1.0 / (t.u_px * weave[0]), 1.0 / (t.v_px * weave[1]));
+    let (f_lo, f_hi) = (0.75 * fu.min(fv), (1.25 * fu.hypot(fv)).min(0.5));
+    // The largest patch (up to 96 px) around the shade's middle that lies on the shade.
+    let mut n = 96usize;
+    let mut c = BTreeMap::new();
+    'size: while n >= 16 {
+        c.clear();
+        for (&m, [a, b]) in &r.images {
+            match measure::band_power(a, b, &shade, t.centre, n, f_lo, f_hi) {
+                Some(p) => {
+                    c.insert(m, p.max(0.0).sqrt());
+                }
+                None => {
+                    n -= 8;
+                    continue 'size;
+                }
+            }
+        }
+        break;
+    }
+    if n < 16 || (n as f64) < 3.0 / f_lo {
+        return Err(Error::Other(format!(
+            "the shade is too small in the image to measure its weave (a {n}-pixel patch, weave period {:.1} px)",
+            1.0 / f_lo
+        )));
+    }
+    let get = |m: ClothModel| c.get(&m).copied();
+    let figures = format!(
+        "weave repeat {:.1} × {:.1} px on the shade; {n}×{n} patch at pixel ({}, {}); band {f_lo:.3}–{f_hi:.3} cycles/px; RMS contrast in it: {}",
+        t.u_px * weave[0],
+        t.v_px * weave[1],
+        t.centre.0,
+        t.centre.1,
+        c.iter()
+            .map(|(m, v)| format!("{} {v:.4}", m.label()))
+            .collect::<Vec<_>>()
+            .join(", ")
+    );
+    let ours = get(ClothModel::Clothc);
+    // Against Irawan the claim is checked; against Jin our figures do not show it (ours and
+    // Jin's contrast are within the measure's noise, docs/figures.md), so that part is
+    // reported as open while it stays so.
+    let h3 = match (ours, get(ClothModel::Irawan), get(ClothModel::Jin)) {
+        (Some(o), Some(i), Some(_)) => o > WEAVE_MARGIN * i,
+        _ => false,
+    };
+    let open3 = match (ours, get(ClothModel::Jin)) {
+        (Some(o), Some(j)) if o <= WEAVE_MARGIN * j => Some(format!(
+            "more visible than with Jin (ours / Jin = {:.3}, not above {WEAVE_MARGIN})",
+            o / j
+        )),
+        _ => None,
+    };
+    let h4 = match get(ClothModel::Sadeghi) {
+        Some(s) => c.len() == 4 && c.iter().all(|(&m, &v)| m == ClothModel::Sadeghi || v > s),
+        None => false,
+    };
+    Ok((
+        Claim {
+            number: 3,
+            title: "front light: the weave structure more visible than with Irawan and Jin",
+            holds: h3,
+            open: open3,
+            figures: format!("{figures}\n(ours above {WEAVE_MARGIN} × Irawan's; and Jin's, open)"),
+        },
+        Claim {
+            number: 4,
+            title: "Sadeghi et al. (far field): the least fine geometric detail",
+            holds: h4,
+            open: None,
+            figures: format!("{figures}\n(Sadeghi below every other model)"),
+        },
+    ))
+}
+
+/// Claim 5: the 3-ply knit's highlights broken up against the single-ply one's.
+fn claim_5(one: &Renders, three: &Renders) -> Result<Claim, Error> {
+    let v = &one.view;
+    let knit = v.mask("knit");
+    let (light, _) = v
+        .first_light()
+        .ok_or_else(|| Error::Other("the knit scene has no light".into()))?;
+    // The highlight: where the surface normal is within 20° of the half vector of the light
+    // and the camera (where a smooth yarn would glint), on the knit.
+    let cos_max = 20f64.to_radians().cos();
+    let highlight: Vec<bool> = (0..v.width * v.height)
+        .map(|i| {
+            if !knit[i] {
+                return false;
+            }
+            let (x, y) = ((i % v.width) as f64 + 0.5, (i / v.width) as f64 + 0.5);
+            v.hit(x, y).is_some_and(|(h, _)| {
+                let h_v =
+                    ((light - h.p).normalize() + (v.camera.origin - h.p).normalize()).normalize();
+                h.ns.dot(h_v) as f64 >= cos_max
+            })
+        })
+        .collect();
+    let n_hi = highlight.iter().filter(|&&b| b).count();
+    if n_hi == 0 {
+        return Err(Error::Other(
+            "the knit shows no highlight region (no normal faces the light's half vector)".into(),
+        ));
+    }
+    // The highlight's own light: each pixel's colour along the direction that white has
+    // and the dye's colour (k_rd) has not, so the diffuse light, tinted by the dye,
+    // drops out and the (white) specular remains.
+    let tile = three.tiles["knit"].clone();
+    let k = unit(tile.k_rd);
+    let w = [1.0 / 3f64.sqrt(); 3];
+    let wk = dot(w, k);
+    let e = unit([w[0] - wk * k[0], w[1] - wk * k[1], w[2] - wk * k[2]]);
+    // Finer than half a ply of the 3-ply yarn: what the plies change (the loops are the
+    // same in both).
+    let t = tile_axes(three, "knit", &knit)?;
+    // (The claim is about a 3-ply yarn: a sabotaged run with one ply keeps the box.)
+    let ply_px = t.u_px * (tile.yarn_mm / tile.mm[0]) as f64 / tile.plies.max(3) as f64;
+    let radius = (0.25 * ply_px).round().max(1.0) as usize;
+    let f = |r: &Renders| -> Result<f64, Error> {
+        let [ra, rb] = r.pair(ClothModel::Clothc)?;
+        let (a, b) = (ra.channel(e), rb.channel(e));
+        // Where the highlight is: its brightest fifth, from the two renders' mean smoothed
+        // over a ply and a half (so the choice hardly depends on either render's noise).
+        let mean: Vec<f64> = a.mean_with(&b).rgb.iter().map(|c| c[0]).collect();
+        let smooth = measure::box_mean(&mean, v.width, v.height, (1.5 * ply_px).round() as usize);
+        let none = || Error::Other("the knit's highlight is too small to measure".into());
+        let cut = measure::quantile(&smooth, &highlight, 0.8).ok_or_else(none)?;
+        let bright: Vec<bool> = (0..smooth.len())
+            .map(|i| highlight[i] && smooth[i] >= cut)
+            .collect();
+        let c = measure::fine_covariance(&a, &b, &knit, &bright, radius).ok_or_else(none)?;
+        // Relative to the region's brightness (the specular axis alone can average near 0).
+        let l = |img: &Image| mean_rgb(img, &bright).map(lum).unwrap_or(0.0);
+        let norm = l(ra) * l(rb);
+        Ok(if norm > 0.0 {
+            c.cov.max(0.0).sqrt() / norm.sqrt()
+        } else {
+            0.0
+        })
+    };
+    let (c1, c3) = (f(one)?, f(three)?);
+    let ratio = if c1 > 0.0 { c3 / c1 } else { f64::INFINITY };
+    Ok(Claim {
+        number: 5,
+        title: "knit: the 3-ply yarn's highlights broken up against the single-ply one's",
+        holds: ratio >= PLY_RATIO,
+        open: None,
+        figures: format!(
+            "highlight: {n_hi} pixels; specular colour axis ({:.2}, {:.2}, {:.2}); ply {ply_px:.1} px, box {b}×{b} px; RMS contrast finer than half a ply in its brightest fifth, relative to its luminance: 1-ply {c1:.4}, 3-ply {c3:.4}, ratio {ratio:.3}\n(3-ply ≥ {PLY_RATIO} × 1-ply)",
+            e[0],
+            e[1],
+            e[2],
+            b = 2 * radius + 1
+        ),
+    })
+}
+
+/// Where a cloth material sits in the image: the mask pixel nearest its centroid, the hit
+/// there, and the tile's period in pixels along u and along v there.
+struct TileAxes {
+    centre: (usize, usize),
+    u_px: f64,
+    v_px: f64,
+}
+
+/// [`TileAxes`] of material `name`. The v period assumes the UV mapping keeps the fabric's
+/// aspect (as `scale_mm` does): one tile spans `tile_mm.y` at the u direction's mm scale.
+fn tile_axes(r: &Renders, name: &str, mask: &[bool]) -> Result<TileAxes, Error> {
+    let v = &r.view;
+    let (mut sx, mut sy, mut n) = (0.0, 0.0, 0.0);
+    for (i, _) in mask.iter().enumerate().filter(|(_, &m)| m) {
+        sx += (i % v.width) as f64 + 0.5;
+        sy += (i / v.width) as f64 + 0.5;
+        n += 1.0;
+    }
+    if n == 0.0 {
+        return Err(Error::Other(format!("the camera sees no {name:?} pixel")));
+    }
+    // The pixel centre nearest the centroid (an exact pixel corner may fall on a seam of
+    // the shape's triangles).
+    let (px, py) = ((sx / n).floor(), (sy / n).floor());
+    let (hit, seen) = v
+        .hit(px + 0.5, py + 0.5)
+        .ok_or_else(|| Error::Other(format!("the middle of {name:?} in the image sees nothing")))?;
+    if seen != name {
+        return Err(Error::Other(format!(
+            "the middle of {name:?} in the image, pixel ({px}, {py}), sees {seen:?}"
+        )));
+    }
+    let tile = r
+        .tiles
+        .get(name)
+        .ok_or_else(|| Error::Other(format!("no compiled bundle for {name:?}")))?;
+    let repeat = v
+        .repeat_of(name, tile.mm)
+        .ok_or_else(|| Error::Other(format!("{name:?} is not a cloth material")))?;
+    let step_u: Vec3 = hit.dpdu / repeat.x;
+    let step_v: Vec3 =
+        hit.ns.cross(hit.dpdu.normalize()) * (step_u.length() * tile.mm[1] / tile.mm[0]);
+    let px_len = |d: Vec3| match (v.project(hit.p), v.project(hit.p + d)) {
+        (Some(a), Some(b)) => Ok(((b.0 - a.0).powi(2) + (b.1 - a.1).powi(2)).sqrt()),
+        _ => Err(Error::Other(format!("{name:?}'s tile does not project"))),
+    };
+    Ok(TileAxes {
+        centre: (px as usize, py as usize),
+        u_px: px_len(step_u)?,
+        v_px: px_len(step_v)?,
+    })
+}
+
+fn dot(a: [f64; 3], b: [f64; 3]) -> f64 {
+    a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+}
+
+fn unit(a: [f64; 3]) -> [f64; 3] {
+    let n = dot(a, a).sqrt();
+    if n > 0.0 {
+        a.map(|v| v / n)
+    } else {
+        a
+    }
+}
+
+/// Runs the figure pipelines with the check's settings.
+struct Runner<'a> {
+    opts: &'a ClaimsOptions,
+    work: PathBuf,
+}
+
+impl<'a> Runner<'a> {
+    fn new(opts: &'a ClaimsOptions) -> Result<Runner<'a>, Error> {
+        let work = match &opts.work {
+            Some(w) => w.clone(),
+            None => opts.pipelines.join("..").join("out").join("claims"),
+        };
+        let work = if work.is_absolute() {
+            work
+        } else {
+            std::env::current_dir()
+                .map_err(|e| Error::Other(format!("no current directory: {e}")))?
+                .join(work)
+        };
+        Ok(Runner { opts, work })
+    }
+
+    fn render(&self, file: &str, size: Option<u32>) -> Result<Renders, Error> {
+        let path = self.opts.pipelines.join(file);
+        let base = read_pipeline(&path)?;
+        let stem = file.trim_end_matches(".ron");
+        let tag = sabotage_tag(self.opts.sabotage);
+        let mut images: BTreeMap<ClothModel, Vec<Image>> = BTreeMap::new();
+        let mut tiles = BTreeMap::new();
+        let mut dims = None;
+        for (k, &seed) in self.opts.seeds.iter().enumerate() {
+            let mut spec = base.clone();
+            spec.render.spp = Some(self.opts.spp);
+            if let Some(s) = size {
+                spec.render.width = Some(s);
+                spec.render.height = Some(s);
+            }
+            spec.render.seed = Some(seed);
+            let out = self
+                .work
+                .join(format!("{stem}{tag}"))
+                .join(format!("seed-{k}"));
+            spec.output = Some(out.display().to_string());
+            if let Some(c) = &self.opts.cache {
+                spec.cache = Some(c.display().to_string());
+            }
+            if stem.starts_with("knit") {
+                if let Some(r) = self.opts.knit_maps {
+                    for f in spec.fabrics.values_mut() {
+                        f.resolution = Some(r);
+                    }
+                }
+            }
+            self.sabotage(&mut spec, &path, stem)?;
+            let summary = run_spec(
+                &spec,
+                &path,
+                &RunOptions {
+                    spp: Some(self.opts.spp),
+                    threads: self.opts.threads,
+                    verbose: self.opts.verbose,
+                    ..RunOptions::default()
+                },
+            )?;
+            if summary.cancelled {
+                return Err(Error::Other(format!("{file}: the render was interrupted")));
+            }
+            for m in &summary.models {
+                let img = Image::read(&m.image).map_err(Error::Render)?;
+                dims = Some((img.width, img.height));
+                images.entry(m.model).or_default().push(img);
+            }
+            for s in summary.stages.iter().filter(|s| s.stage == "compile") {
+                let man = clothc_bundle::read_manifest(&s.path)
+                    .map_err(|e| Error::Bundle(e.to_string()))?;
+                let n = man.yarns.len().max(1) as f32;
+                let yarn_mm = man.yarns.iter().map(|y| y.width_mm).sum::<f32>() / n;
+                let k_rd = man
+                    .yarns
+                    .first()
+                    .map_or([0.5; 3], |y| y.appearance.k_rd.map(|v| v as f64));
+                tiles.insert(
+                    s.name.clone(),
+                    Tile {
+                        mm: man.tile_mm,
+                        yarn_mm,
+                        plies: man.yarns.iter().map(|y| y.plies as u32).max().unwrap_or(1),
+                        weave: weave_repeat(&man.interlacement),
+                        k_rd,
+                    },
+                );
+            }
+        }
+        let (w, h) = dims.ok_or_else(|| Error::Other(format!("{file} rendered no image")))?;
+        let scene = crate::run::scene_path(&path, &base);
+        let view = View::load(&scene, w, h).map_err(Error::Render)?;
+        let images = images
+            .into_iter()
+            .filter_map(|(m, v)| <[Image; 2]>::try_from(v).ok().map(|p| (m, p)))
+            .collect();
+        Ok(Renders {
+            view,
+            images,
+            tiles,
+        })
+    }
+
+    /// Applies the sabotage, if any, to one pipeline's spec.
+    fn sabotage(
+        &self,
+        spec: &mut crate::spec::PipelineSpec,
+        pipeline: &Path,
+        stem: &str,
+    ) -> Result<(), Error> {
+        let dir = pipeline.parent().unwrap_or(Path::new("."));
+        match self.opts.sabotage {
+            None => Ok(()),
+            Some(Sabotage::NoShadowing) => {
+                for f in spec.fabrics.values_mut() {
+                    f.shadowing = Some(false);
+                }
+                Ok(())
+            }
+            Some(s) => {
+                for f in spec.fabrics.values_mut() {
+                    let Some(p) = f.pattern.clone() else { continue };
+                    let src = dir.join(&p);
+                    let text = std::fs::read_to_string(&src).map_err(|e| Error::Input {
+                        file: src.display().to_string(),
+                        field: String::new(),
+                        msg: e.to_string(),
+                    })?;
+                    let text = match s {
+                        Sabotage::NoTransmission => {
+                            zero_tuples(&zero_tuples(&text, "k_ts"), "k_td")
+                        }
+                        Sabotage::OnePly if stem == "knit-3ply" => {
+                            text.replace("plies: 3", "plies: 1")
+                        }
+                        _ => continue,
+                    };
+                    let dst = self
+                        .work
+                        .join(format!("sabotaged{tag}", tag = sabotage_tag(Some(s))))
+                        .join(
+                            Path::new(&p)
+                                .file_name()
+                                .unwrap_or(std::ffi::OsStr::new("pattern.ron")),
+                        );
+                    if let Some(d) = dst.parent() {
+                        std::fs::create_dir_all(d).map_err(|e| Error::Output {
+                            path: d.display().to_string(),
+                            msg: e.to_string(),
+                        })?;
+                    }
+                    crate::outputs::write_text(&dst, &text)?;
+                    f.pattern = Some(dst.display().to_string());
+                }
+                Ok(())
+            }
+        }
+    }
+}
+
+/// The suffix of a sabotaged run's directories (`""` for none).
+fn sabotage_tag(s: Option<Sabotage>) -> String {
+    match s {
+        None => String::new(),
+        Some(s) => format!("-sabotage-{s:?}").to_lowercase(),
+    }
+}
+
+/// `text` with every `key: (a, b, c)` tuple replaced by `(0, 0, 0)`.
+fn zero_tuples(text: &str, key: &str) -> String {
+    let pat = format!("{key}:");
+    let mut out = String::with_capacity(text.len());
+    let mut rest = text;
+    while let Some(i) = rest.find(&pat) {
+        out.push_str(&rest[..i + pat.len()]);
+        rest = &rest[i + pat.len()..];
+        let trimmed = rest.trim_start();
+        if let (true, Some(end)) = (trimmed.starts_with('('), trimmed.find(')')) {
+            out.push_str(" (0.0, 0.0, 0.0)");
+            rest = &trimmed[end + 1..];
+        }
+    }
+    out.push_str(rest);
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn zero_tuples_replaces_only_the_key() {
+        let t = "a: (k_ts: (0.9, 0.8, 0.5), k_td:(0.4, 0.2, 0.1), k_rs: (1, 1, 1))";
+        let z = zero_tuples(&zero_tuples(t, "k_ts"), "k_td");
+        assert_eq!(
+            z,
+            "a: (k_ts: (0.0, 0.0, 0.0), k_td: (0.0, 0.0, 0.0), k_rs: (1, 1, 1))"
+        );
+        assert_eq!("plies".parse::<Sabotage>(), Ok(Sabotage::OnePly));
+        assert!("x".parse::<Sabotage>().unwrap_err().contains("expected"));
+    }
+}

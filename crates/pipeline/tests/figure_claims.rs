@@ -1,0 +1,100 @@
+//! The paper's claims, measured on the figure pipelines of `pipelines/` at reduced settings
+//! (`clothc_pipeline::claims`, docs/figures.md): 8 spp, two seeds, claims 1 and 2 at 256²,
+//! claims 3–5 at the figures' own 512², the knit maps at 512². One test per claim; the
+//! renders are shared (made once, by whichever test comes first). Two more tests break the
+//! model on purpose and check that the claims it carries are then lost.
+
+use clothc_pipeline::claims::{check, Claim, ClaimsOptions, Sabotage};
+use std::path::{Path, PathBuf};
+use std::sync::{Mutex, OnceLock};
+
+fn options(work: &Path) -> ClaimsOptions {
+    let mut o = ClaimsOptions::new(Path::new(env!("CARGO_MANIFEST_DIR")).join("../../pipelines"));
+    o.spp = 8;
+    o.size = Some(256);
+    o.knit_maps = Some(512);
+    o.work = Some(work.join("renders"));
+    o.cache = Some(work.join("cache"));
+    o
+}
+
+/// The work directory shared by this file's tests (one cache, so each fabric compiles
+/// once), kept between runs under Cargo's target directory.
+fn work() -> PathBuf {
+    Path::new(env!("CARGO_TARGET_TMPDIR")).join("figure-claims")
+}
+
+/// The checks run one at a time (each renders on every core, and they share the cache).
+fn run(o: &ClaimsOptions) -> Vec<Claim> {
+    static ONE_AT_A_TIME: Mutex<()> = Mutex::new(());
+    let _g = ONE_AT_A_TIME.lock().unwrap_or_else(|p| p.into_inner());
+    let c = check(o).unwrap_or_else(|e| panic!("the claims check failed: {e}"));
+    for c in &c {
+        println!("{c}");
+    }
+    c
+}
+
+fn claims() -> &'static [Claim] {
+    static CLAIMS: OnceLock<Vec<Claim>> = OnceLock::new();
+    CLAIMS.get_or_init(|| run(&options(&work())))
+}
+
+fn assert_holds(n: u8) {
+    let c = claims()
+        .iter()
+        .find(|c| c.number == n)
+        .unwrap_or_else(|| panic!("claim {n} was not measured"));
+    assert!(c.holds, "the figures no longer show it:\n{c}");
+}
+
+#[test]
+fn claim_1_cross_highlight_through_the_shade() {
+    assert_holds(1);
+}
+
+#[test]
+fn claim_2_colour_bleeds_onto_the_base() {
+    assert_holds(2);
+}
+
+/// Against Irawan; against Jin the figures do not show it (docs/figures.md), which the
+/// check reports as open.
+#[test]
+fn claim_3_weave_more_visible_than_irawan() {
+    assert_holds(3);
+}
+
+#[test]
+fn claim_4_sadeghi_shows_the_least_detail() {
+    assert_holds(4);
+}
+
+#[test]
+fn claim_5_three_ply_highlights_broken_up() {
+    assert_holds(5);
+}
+
+/// Without transmission (`k_ts = k_td = 0`) the cross and the colour bleeding go.
+#[test]
+fn claims_1_and_2_fail_without_transmission() {
+    let mut o = options(&work());
+    o.sabotage = Some(Sabotage::NoTransmission);
+    o.claims = vec![1, 2];
+    let c = run(&o);
+    for c in &c {
+        assert!(!c.holds, "still holds without transmission:\n{c}");
+    }
+    assert_eq!(c.len(), 2);
+}
+
+/// With the 3-ply yarn knitted as one ply, claim 5 fails.
+#[test]
+fn claim_5_fails_with_one_ply() {
+    let mut o = options(&work());
+    o.sabotage = Some(Sabotage::OnePly);
+    o.claims = vec![5];
+    let c = run(&o);
+    assert_eq!(c.len(), 1);
+    assert!(!c[0].holds, "still holds with one ply:\n{}", c[0]);
+}
