@@ -1,7 +1,7 @@
 //! The paper's claims, measured on the figure pipelines of `pipelines/` at reduced settings
 //! (`clothc_pipeline::claims`, docs/figures.md): 8 spp, two seeds, claims 1 and 2 at 256²,
 //! claims 3–5 at the figures' own 512², the knit maps at 512². One test per claim; the
-//! renders are shared (made once, by whichever test comes first). Two more tests break the
+//! renders are shared (made once, by whichever test comes first). Three more tests break the
 //! model on purpose and check that the claims it carries are then lost.
 
 use clothc_pipeline::claims::{check, Claim, ClaimsOptions, Sabotage};
@@ -58,8 +58,8 @@ fn claim_2_colour_bleeds_onto_the_base() {
     assert_holds(2);
 }
 
-/// Against Irawan; against Jin the figures do not show it (docs/figures.md), which the
-/// check reports as open.
+/// Against Irawan on the lamp, and nearest the explicit reference on the raking swatch;
+/// against Jin the figures do not show it (docs/figures.md), which the check reports as open.
 #[test]
 fn claim_3_weave_more_visible_than_irawan() {
     assert_holds(3);
@@ -86,6 +86,18 @@ fn claims_1_and_2_fail_without_transmission() {
         assert!(!c.holds, "still holds without transmission:\n{c}");
     }
     assert_eq!(c.len(), 2);
+}
+
+/// Without shadowing (`V ≡ 1`, `A_G ≡ 1`) our weave contrast on the raking swatch overshoots
+/// the explicit reference's, and claim 3 fails.
+#[test]
+fn claim_3_fails_without_shadowing() {
+    let mut o = options(&work());
+    o.sabotage = Some(Sabotage::NoShadowing);
+    o.claims = vec![3];
+    let c = run(&o);
+    assert_eq!(c.len(), 1);
+    assert!(!c[0].holds, "still holds without shadowing:\n{}", c[0]);
 }
 
 /// With the 3-ply yarn knitted as one ply, claim 5 fails.

@@ -12,7 +12,7 @@
 //! | --- | --- | --- | --- |
 //! | 1. cross highlight around a light behind the shade | compare-lamp-sharp-back | on-arm / off-arm mean luminance in a ring around the light's image, arms along the yarns' image directions | ours ≥ [`ARMS_OURS`], every baseline within [`ARMS_FLAT`] of 1 |
 //! | 2. colour bled onto the base | compare-lamp-smooth-front | the base's mean chromaticity, along the direction of the shade's colour, and luminance | ours differs from every baseline towards the cloth's colour by at least [`BLEED_MIN`] and by more than [`NOISE_SIGMAS`] × the two seeds' difference, and is brighter by more than that |
-//! | 3. weave structure more visible than Irawan and Jin | compare-lamp-sharp-front | the shade's RMS contrast in the band of the weave repeat's fundamental frequencies (a patch at its middle; noise removed with two seeds) | ours > [`WEAVE_MARGIN`] × Irawan; against Jin not shown, reported as open |
+//! | 3. weave structure more visible than Irawan and Jin | compare-lamp-sharp-front; raking-swatch and raking-swatch-explicit | the shade's RMS contrast in the band of the weave repeat's fundamental frequencies (a patch at its middle; noise removed with two seeds) | lamp: ours > [`WEAVE_MARGIN`] × Irawan (against Jin not shown, reported as open); swatch: ours the nearest to the explicit reference's |
 //! | 4. Sadeghi shows the least fine detail | compare-lamp-sharp-front | the same contrast | Sadeghi < every other model |
 //! | 5. 3-ply highlights broken up | knit-1ply, knit-3ply | contrast finer than half a ply of the specular light (the colour axis the dye does not tint) in the highlight's brightest fifth (the highlight: normals facing the half vector of light and camera) | 3-ply ≥ [`PLY_RATIO`] × 1-ply |
 //!
@@ -183,7 +183,10 @@ pub fn check(opts: &ClaimsOptions) -> Result<Vec<Claim>, Error> {
         )?);
     }
     if opts.wants(3) || opts.wants(4) {
-        let (c3, c4) = claims_3_4(&run.render("compare-lamp-sharp-front.ron", None)?)?;
+        let lamp = run.render("compare-lamp-sharp-front.ron", None)?;
+        let swatch = run.render("raking-swatch.ron", None)?;
+        let reference = run.render("raking-swatch-explicit.ron", None)?;
+        let (c3, c4) = claims_3_4(&lamp, &swatch, &reference)?;
         out.extend([c3, c4].into_iter().filter(|c| opts.wants(c.number)));
     }
     if opts.wants(5) {
@@ -321,16 +324,22 @@ fn claim_2(r: &Renders) -> Result<Claim, Error> {
 }
 
 /// Claims 3 and 4: the weave's contrast on the shade under sharp (raking) front light.
-fn claims_3_4(r: &Renders) -> Result<(Claim, Claim), Error> {
+/// The weave's contrast of every model of `r` on material `name`: the RMS relative
+/// luminance in the band of the weave repeat's fundamental frequencies (0.75× the lower to
+/// 1.25× the diagonal one), over the largest square patch (up to `max_n` px) around the
+/// material's middle in the image that lies on it. With a line describing the measurement.
+fn weave_contrast(
+    r: &Renders,
+    name: &str,
+    max_n: usize,
+) -> Result<(BTreeMap<ClothModel, f64>, String), Error> {
     let v = &r.view;
-    let shade = v.mask("shade");
-    let t = tile_axes(r, "shade", &shade)?;
-    let weave = &r.tiles["shade"].weave;
-    // The weave repeat's fundamental frequencies along u and v, and a band around them.
+    let shade = v.mask(name);
+    let t = tile_axes(r, name, &shade)?;
+    let weave = &r.tiles[name].weave;
     let (fu, fv) = (1.0 / (t.u_px * weave[0]), 1.0 / (t.v_px * weave[1]));
     let (f_lo, f_hi) = (0.75 * fu.min(fv), (1.25 * fu.hypot(fv)).min(0.5));
-    // The largest patch (up to 96 px) around the shade's middle that lies on the shade.
-    let mut n = 96usize;
+    let mut n = max_n;
     let mut c = BTreeMap::new();
     'size: while n >= 16 {
         c.clear();
@@ -349,13 +358,12 @@ fn claims_3_4(r: &Renders) -> Result<(Claim, Claim), Error> {
     }
     if n < 16 || (n as f64) < 3.0 / f_lo {
         return Err(Error::Other(format!(
-            "the shade is too small in the image to measure its weave (a {n}-pixel patch, weave period {:.1} px)",
+            "{name:?} is too small in the image to measure its weave (a {n}-pixel patch, weave period {:.1} px)",
             1.0 / f_lo
         )));
     }
-    let get = |m: ClothModel| c.get(&m).copied();
-    let figures = format!(
-        "weave repeat {:.1} × {:.1} px on the shade; {n}×{n} patch at pixel ({}, {}); band {f_lo:.3}–{f_hi:.3} cycles/px; RMS contrast in it: {}",
+    let line = format!(
+        "weave repeat {:.1} × {:.1} px; {n}×{n} patch at pixel ({}, {}); band {f_lo:.3}–{f_hi:.3} cycles/px; RMS contrast in it: {}",
         t.u_px * weave[0],
         t.v_px * weave[1],
         t.centre.0,
@@ -365,6 +373,27 @@ fn claims_3_4(r: &Renders) -> Result<(Claim, Claim), Error> {
             .collect::<Vec<_>>()
             .join(", ")
     );
+    Ok((c, line))
+}
+
+/// Claims 3 and 4: the weave's contrast on the shade under sharp (raking) front light; and
+/// for claim 3 also on the raking-light swatch against its explicit reference.
+fn claims_3_4(r: &Renders, swatch: &Renders, reference: &Renders) -> Result<(Claim, Claim), Error> {
+    let (c, lamp) = weave_contrast(r, "shade", 96)?;
+    let figures = format!("lamp: {lamp}");
+    let (sw, sw_line) = weave_contrast(swatch, "shade", 128)?;
+    let (rf, rf_line) = weave_contrast(reference, "shade", 128)?;
+    let c_ref = rf
+        .get(&ClothModel::Clothc)
+        .copied()
+        .ok_or_else(|| Error::Other("the explicit reference rendered no image".into()))?;
+    // The model whose weave contrast is nearest the reference's.
+    let off: Vec<(ClothModel, f64)> = sw.iter().map(|(&m, &v)| (m, v / c_ref - 1.0)).collect();
+    let nearest = off
+        .iter()
+        .min_by(|a, b| a.1.abs().total_cmp(&b.1.abs()))
+        .map(|x| x.0);
+    let get = |m: ClothModel| c.get(&m).copied();
     let ours = get(ClothModel::Clothc);
     // Against Irawan the claim is checked; against Jin our figures do not show it (ours and
     // Jin's contrast are within the measure's noise, docs/figures.md), so that part is
@@ -372,7 +401,15 @@ fn claims_3_4(r: &Renders) -> Result<(Claim, Claim), Error> {
     let h3 = match (ours, get(ClothModel::Irawan), get(ClothModel::Jin)) {
         (Some(o), Some(i), Some(_)) => o > WEAVE_MARGIN * i,
         _ => false,
-    };
+    } && nearest == Some(ClothModel::Clothc)
+        && off.len() == 3;
+    let swatch_figures = format!(
+        "swatch: {sw_line}\nexplicit reference: {rf_line}\noff the reference: {}",
+        off.iter()
+            .map(|(m, v)| format!("{} {:+.1} %", m.label(), 100.0 * v))
+            .collect::<Vec<_>>()
+            .join(", ")
+    );
     let open3 = match (ours, get(ClothModel::Jin)) {
         (Some(o), Some(j)) if o <= WEAVE_MARGIN * j => Some(format!(
             "more visible than with Jin (ours / Jin = {:.3}, not above {WEAVE_MARGIN})",
@@ -390,7 +427,9 @@ fn claims_3_4(r: &Renders) -> Result<(Claim, Claim), Error> {
             title: "front light: the weave structure more visible than with Irawan and Jin",
             holds: h3,
             open: open3,
-            figures: format!("{figures}\n(ours above {WEAVE_MARGIN} × Irawan's; and Jin's, open)"),
+            figures: format!(
+                "{figures}\n{swatch_figures}\n(lamp: ours above {WEAVE_MARGIN} × Irawan's; and Jin's, open; swatch: ours nearest the reference)"
+            ),
         },
         Claim {
             number: 4,
