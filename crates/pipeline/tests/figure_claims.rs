@@ -75,38 +75,33 @@ fn claim_5_three_ply_highlights_broken_up() {
     assert_holds(5);
 }
 
+/// The claims `claims` measured with the model broken by `s`; each must be lost.
+fn assert_lost(s: Sabotage, claims: &[u8]) {
+    let mut o = options(&work());
+    o.sabotage = Some(s);
+    o.claims = claims.to_vec();
+    let c = run(&o);
+    assert_eq!(c.len(), claims.len());
+    for c in &c {
+        assert!(!c.holds, "still holds with {s:?}:\n{c}");
+    }
+}
+
 /// Without transmission (`k_ts = k_td = 0`) the cross and the colour bleeding go.
 #[test]
 fn claims_1_and_2_fail_without_transmission() {
-    let mut o = options(&work());
-    o.sabotage = Some(Sabotage::NoTransmission);
-    o.claims = vec![1, 2];
-    let c = run(&o);
-    for c in &c {
-        assert!(!c.holds, "still holds without transmission:\n{c}");
-    }
-    assert_eq!(c.len(), 2);
+    assert_lost(Sabotage::NoTransmission, &[1, 2]);
 }
 
 /// Without shadowing (`V ≡ 1`, `A_G ≡ 1`) our weave contrast on the raking swatch overshoots
 /// the explicit reference's, and claim 3 fails.
 #[test]
 fn claim_3_fails_without_shadowing() {
-    let mut o = options(&work());
-    o.sabotage = Some(Sabotage::NoShadowing);
-    o.claims = vec![3];
-    let c = run(&o);
-    assert_eq!(c.len(), 1);
-    assert!(!c[0].holds, "still holds without shadowing:\n{}", c[0]);
+    assert_lost(Sabotage::NoShadowing, &[3]);
 }
 
 /// With the 3-ply yarn knitted as one ply, claim 5 fails.
 #[test]
 fn claim_5_fails_with_one_ply() {
-    let mut o = options(&work());
-    o.sabotage = Some(Sabotage::OnePly);
-    o.claims = vec![5];
-    let c = run(&o);
-    assert_eq!(c.len(), 1);
-    assert!(!c[0].holds, "still holds with one ply:\n{}", c[0]);
+    assert_lost(Sabotage::OnePly, &[5]);
 }
