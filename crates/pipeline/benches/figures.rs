@@ -100,8 +100,8 @@ fn main() {
         (
             "lamp-sharp-front",
             "lamp-sharp-front.ron",
-            "\"shade\": Cloth(repeat: (110, 22)),",
-            "\"shade\": DiffuseTransmitter(reflectance: Rgb(0.5, 0.36, 0.2), transmittance: Rgb(0.4, 0.3, 0.15)),",
+            "\"shade\": Cloth(scale_mm: (1571, 300)),\n        \"top\": Cloth(scale_mm: (1571, 250)),",
+            "\"shade\": DiffuseTransmitter(reflectance: Rgb(0.5, 0.36, 0.2), transmittance: Rgb(0.4, 0.3, 0.15)),\n        \"top\": DiffuseTransmitter(reflectance: Rgb(0.5, 0.36, 0.2), transmittance: Rgb(0.4, 0.3, 0.15)),",
         ),
         (
             "knit-3ply",
