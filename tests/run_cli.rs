@@ -171,3 +171,38 @@ fn quality_presets_and_trade_from_the_command_line() {
         "{err}"
     );
 }
+
+/// `clothc figure --check`'s options are refused without `--check`, and its bad values are
+/// named (no render is started for any of these).
+#[test]
+fn figure_check_options_are_checked() {
+    let dir = tempfile::tempdir().unwrap();
+    for (args, want) in [
+        (
+            &["figure", "x.png", "p.ron", "--size", "64"][..],
+            "--size is an option of `clothc figure --check`",
+        ),
+        (
+            &["figure", "x.png", "p.ron", "--sabotage", "plies"][..],
+            "--sabotage is an option of `clothc figure --check`",
+        ),
+        (
+            &["figure", "--check", "--claims", "9"][..],
+            "there is no claim 9",
+        ),
+        (
+            &["figure", "--check", "--sabotage", "nope"][..],
+            "expected transmission, shadowing or plies",
+        ),
+        (
+            &["figure", "x.png", "--check"][..],
+            "cannot be used with '--check'",
+        ),
+    ] {
+        let o = clothc(dir.path(), args);
+        let (_, err) = text(&o);
+        assert!(!o.status.success(), "{args:?} succeeded");
+        assert!(err.contains(want), "{args:?}: {err}");
+        assert!(!err.contains("panicked"), "{args:?}: {err}");
+    }
+}

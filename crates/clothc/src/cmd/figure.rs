@@ -29,21 +29,21 @@ pub struct Args {
     #[arg(long, conflicts_with_all = ["out", "force"])]
     pub check: bool,
     /// With --check: the directory of the figure pipelines.
-    #[arg(long, default_value = "pipelines", requires = "check")]
+    #[arg(long, default_value = "pipelines")]
     pub pipelines_dir: PathBuf,
     /// With --check: image width and height for claims 1 and 2 (default: the scenes' own,
     /// 512; claims 3–5 always render at the figures' own size).
-    #[arg(long, requires = "check")]
+    #[arg(long)]
     pub size: Option<u32>,
     /// With --check: map resolution of the knit fabrics (default: the figure's 1024).
-    #[arg(long, requires = "check")]
+    #[arg(long)]
     pub knit_maps: Option<u64>,
     /// With --check: break the model on purpose (transmission, shadowing or plies) to see a
     /// claim fail.
-    #[arg(long, requires = "check")]
+    #[arg(long)]
     pub sabotage: Option<Sabotage>,
     /// With --check: measure only these claims (1–5, comma-separated; default all).
-    #[arg(long, value_delimiter = ',', requires = "check")]
+    #[arg(long, value_delimiter = ',')]
     pub claims: Vec<u8>,
     /// Recompute every stage, ignoring the cache.
     #[arg(long)]
@@ -57,6 +57,25 @@ pub struct Args {
 }
 
 pub fn run(a: Args) -> Result<(), CliError> {
+    // (clap's `requires` is always met by a `bool` flag, so the check-only options are
+    // checked here.)
+    if !a.check {
+        let given = [
+            (a.size.is_some(), "--size"),
+            (a.knit_maps.is_some(), "--knit-maps"),
+            (a.sabotage.is_some(), "--sabotage"),
+            (!a.claims.is_empty(), "--claims"),
+            (
+                a.pipelines_dir != std::path::Path::new("pipelines"),
+                "--pipelines-dir",
+            ),
+        ];
+        if let Some((_, name)) = given.iter().find(|(g, _)| *g) {
+            return Err(CliError(format!(
+                "{name} is an option of `clothc figure --check`; give --check too"
+            )));
+        }
+    }
     if a.check {
         let mut o = ClaimsOptions::new(&a.pipelines_dir);
         o.spp = a.spp.unwrap_or(o.spp);
