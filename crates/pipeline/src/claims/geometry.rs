@@ -61,10 +61,16 @@ impl View {
 
     /// The pixels whose centre sees a surface of material `name` first.
     pub fn mask(&self, name: &str) -> Vec<bool> {
+        self.mask_where(name, |_| true)
+    }
+
+    /// The pixels whose centre sees a surface of material `name` first, at a hit where
+    /// `keep` holds.
+    pub fn mask_where(&self, name: &str, keep: impl Fn(&SurfaceHit) -> bool) -> Vec<bool> {
         (0..self.width * self.height)
             .map(|i| {
                 let (x, y) = ((i % self.width) as f64 + 0.5, (i / self.width) as f64 + 0.5);
-                self.hit(x, y).is_some_and(|(_, m)| m == name)
+                self.hit(x, y).is_some_and(|(h, m)| m == name && keep(&h))
             })
             .collect()
     }

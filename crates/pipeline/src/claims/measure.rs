@@ -307,14 +307,11 @@ pub fn band_power(
     f_hi: f64,
 ) -> Option<f64> {
     let (w, h) = (a.width, a.height);
-    let (x0, y0) = (centre.0.checked_sub(n / 2)?, centre.1.checked_sub(n / 2)?);
-    if n < 4 || x0 + n > w || y0 + n > h {
+    if !patch_fits(support, w, h, centre, n) {
         return None;
     }
+    let (x0, y0) = (centre.0 - n / 2, centre.1 - n / 2);
     let idx = |x: usize, y: usize| (y0 + y) * w + x0 + x;
-    if (0..n * n).any(|k| !support[idx(k % n, k / n)]) {
-        return None;
-    }
     let hann: Vec<f64> = (0..n)
         .map(|i| 0.5 - 0.5 * (2.0 * std::f64::consts::PI * (i as f64 + 0.5) / n as f64).cos())
         .collect();
@@ -352,6 +349,24 @@ pub fn band_power(
     }
     let energy: f64 = hann.iter().map(|v| v * v).sum::<f64>().powi(2);
     Some(p / ((n * n) as f64 * energy))
+}
+
+/// Whether the `n × n` patch centred at `centre` (at least 4 px) lies in the `width × height`
+/// image and wholly in `support`: where [`band_power`] can measure.
+pub fn patch_fits(
+    support: &[bool],
+    width: usize,
+    height: usize,
+    centre: (usize, usize),
+    n: usize,
+) -> bool {
+    let (Some(x0), Some(y0)) = (centre.0.checked_sub(n / 2), centre.1.checked_sub(n / 2)) else {
+        return false;
+    };
+    n >= 4
+        && x0 + n <= width
+        && y0 + n <= height
+        && (0..n * n).all(|k| support[(y0 + k / n) * width + x0 + k % n])
 }
 
 /// The 2-D discrete Fourier transform of an `n × n` complex array (rows, then columns; a
@@ -557,6 +572,8 @@ mod tests {
         let mut hole = all.clone();
         hole[32 * 64 + 32] = false;
         assert!(band_power(&g, &g, &hole, (32, 32), 48, 0.2, 0.3).is_none());
+        assert!(patch_fits(&all, 64, 64, (32, 32), 64) && !patch_fits(&all, 64, 64, (32, 32), 66));
+        assert!(!patch_fits(&hole, 64, 64, (32, 32), 8) && patch_fits(&hole, 64, 64, (10, 10), 8));
     }
 
     #[test]

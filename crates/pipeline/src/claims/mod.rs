@@ -323,7 +323,6 @@ fn claim_2(r: &Renders) -> Result<Claim, Error> {
     })
 }
 
-/// Claims 3 and 4: the weave's contrast on the shade under sharp (raking) front light.
 /// The weave's contrast of every model of `r` on material `name`: the RMS relative
 /// luminance in the band of the weave repeat's fundamental frequencies (0.75× the lower to
 /// 1.25× the diagonal one), over the largest square patch (up to `max_n` px) around the
@@ -339,28 +338,27 @@ fn weave_contrast(
     let weave = &r.tiles[name].weave;
     let (fu, fv) = (1.0 / (t.u_px * weave[0]), 1.0 / (t.v_px * weave[1]));
     let (f_lo, f_hi) = (0.75 * fu.min(fv), (1.25 * fu.hypot(fv)).min(0.5));
-    let mut n = max_n;
-    let mut c = BTreeMap::new();
-    'size: while n >= 16 {
-        c.clear();
-        for (&m, [a, b]) in &r.images {
-            match measure::band_power(a, b, &shade, t.centre, n, f_lo, f_hi) {
-                Some(p) => {
-                    c.insert(m, p.max(0.0).sqrt());
-                }
-                None => {
-                    n -= 8;
-                    continue 'size;
-                }
-            }
-        }
-        break;
-    }
+    // The largest patch (shrinking by 8 px) that lies on the material.
+    let n = (16..=max_n)
+        .rev()
+        .step_by(8)
+        .find(|&n| measure::patch_fits(&shade, v.width, v.height, t.centre, n))
+        .unwrap_or(0);
     if n < 16 || (n as f64) < 3.0 / f_lo {
         return Err(Error::Other(format!(
             "{name:?} is too small in the image to measure its weave (a {n}-pixel patch, weave period {:.1} px)",
             1.0 / f_lo
         )));
+    }
+    let mut c = BTreeMap::new();
+    for (&m, [a, b]) in &r.images {
+        let p = measure::band_power(a, b, &shade, t.centre, n, f_lo, f_hi).ok_or_else(|| {
+            Error::Other(format!(
+                "{}'s {name:?} is black: no contrast to measure",
+                m.label()
+            ))
+        })?;
+        c.insert(m, p.max(0.0).sqrt());
     }
     let line = format!(
         "weave repeat {:.1} × {:.1} px; {n}×{n} patch at pixel ({}, {}); band {f_lo:.3}–{f_hi:.3} cycles/px; RMS contrast in it: {}",
@@ -451,19 +449,10 @@ fn claim_5(one: &Renders, three: &Renders) -> Result<Claim, Error> {
     // The highlight: where the surface normal is within 20° of the half vector of the light
     // and the camera (where a smooth yarn would glint), on the knit.
     let cos_max = 20f64.to_radians().cos();
-    let highlight: Vec<bool> = (0..v.width * v.height)
-        .map(|i| {
-            if !knit[i] {
-                return false;
-            }
-            let (x, y) = ((i % v.width) as f64 + 0.5, (i / v.width) as f64 + 0.5);
-            v.hit(x, y).is_some_and(|(h, _)| {
-                let h_v =
-                    ((light - h.p).normalize() + (v.camera.origin - h.p).normalize()).normalize();
-                h.ns.dot(h_v) as f64 >= cos_max
-            })
-        })
-        .collect();
+    let highlight = v.mask_where("knit", |h| {
+        let h_v = ((light - h.p).normalize() + (v.camera.origin - h.p).normalize()).normalize();
+        h.ns.dot(h_v) as f64 >= cos_max
+    });
     let n_hi = highlight.iter().filter(|&&b| b).count();
     if n_hi == 0 {
         return Err(Error::Other(
