@@ -4,7 +4,7 @@
 //! renders are shared (made once, by whichever test comes first). Three more tests break the
 //! model on purpose and check that the claims it carries are then lost.
 
-use clothc_pipeline::claims::{check, Claim, ClaimsOptions, Sabotage};
+use clothc_pipeline::claims::{check, Claim, ClaimsOptions, Sabotage, FAILS};
 use std::path::{Path, PathBuf};
 use std::sync::{Mutex, OnceLock};
 
@@ -58,8 +58,9 @@ fn claim_2_colour_bleeds_onto_the_base() {
     assert_holds(2);
 }
 
-/// Against Irawan on the lamp, and nearest the explicit reference on the raking swatch;
-/// against Jin the figures do not show it (docs/figures.md), which the check reports as open.
+/// Against Irawan on the lamp, nearest the explicit reference on the raking swatch, and the
+/// grazing parts nearest theirs; against Jin the figures do not show it (docs/figures.md),
+/// which the check reports as open.
 #[test]
 fn claim_3_weave_more_visible_than_irawan() {
     assert_holds(3);
@@ -76,7 +77,7 @@ fn claim_5_three_ply_highlights_broken_up() {
 }
 
 /// The claims `claims` measured with the model broken by `s`; each must be lost.
-fn assert_lost(s: Sabotage, claims: &[u8]) {
+fn assert_lost(s: Sabotage, claims: &[u8]) -> Vec<Claim> {
     let mut o = options(&work());
     o.sabotage = Some(s);
     o.claims = claims.to_vec();
@@ -85,6 +86,17 @@ fn assert_lost(s: Sabotage, claims: &[u8]) {
     for c in &c {
         assert!(!c.holds, "still holds with {s:?}:\n{c}");
     }
+    c
+}
+
+/// Whether the line of `c`'s figures that starts with `part` is marked as failing.
+fn part_fails(c: &Claim, part: &str) -> bool {
+    let line = c
+        .figures
+        .lines()
+        .find(|l| l.starts_with(part))
+        .unwrap_or_else(|| panic!("claim {} has no {part:?} line:\n{c}", c.number));
+    line.ends_with(FAILS)
 }
 
 /// Without transmission (`k_ts = k_td = 0`) the cross and the colour bleeding go.
@@ -94,10 +106,13 @@ fn claims_1_and_2_fail_without_transmission() {
 }
 
 /// Without shadowing (`V ≡ 1`, `A_G ≡ 1`) our weave contrast on the raking swatch overshoots
-/// the explicit reference's, and claim 3 fails.
+/// the explicit reference's, and the grazing parts lose their brightening against it: both
+/// parts of claim 3 fail, each on its own.
 #[test]
 fn claim_3_fails_without_shadowing() {
-    assert_lost(Sabotage::NoShadowing, &[3]);
+    let c = assert_lost(Sabotage::NoShadowing, &[3]);
+    assert!(part_fails(&c[0], "off the reference:"), "{}", c[0]);
+    assert!(part_fails(&c[0], "grazing:"), "{}", c[0]);
 }
 
 /// With the 3-ply yarn knitted as one ply, claim 5 fails.

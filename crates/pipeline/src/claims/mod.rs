@@ -13,6 +13,7 @@
 //! | 1. cross highlight around a light behind the shade | compare-lamp-sharp-back | on-arm / off-arm mean luminance in a ring around the light's image, arms along the yarns' image directions | ours ≥ [`ARMS_OURS`], every baseline within [`ARMS_FLAT`] of 1 |
 //! | 2. colour bled onto the base | compare-lamp-smooth-front | the base's mean chromaticity, along the direction of the shade's colour, and luminance | ours differs from every baseline towards the cloth's colour by at least [`BLEED_MIN`] and by more than [`NOISE_SIGMAS`] × the two seeds' difference, and is brighter by more than that |
 //! | 3. weave structure more visible than Irawan and Jin | compare-lamp-sharp-front; raking-swatch and raking-swatch-explicit | the shade's RMS contrast in the band of the weave repeat's fundamental frequencies (a patch at its middle; noise removed with two seeds) | lamp: ours > [`WEAVE_MARGIN`] × Irawan (against Jin not shown, reported as open); swatch: ours the nearest to the explicit reference's |
+//! | 3. the grazing parts look natural | grazing-swatch, facing-swatch and their explicit references | the cloth's mean luminance seen at 77–82° over that seen face on, same light (`claims/weave.rs`) | ours the nearest to the explicit reference's ratio, within [`GRAZING_TOL`] |
 //! | 4. Sadeghi shows the least fine detail | compare-lamp-sharp-front | the same contrast | Sadeghi < every other model |
 //! | 5. 3-ply highlights broken up | knit-1ply, knit-3ply | contrast finer than half a ply of the specular light (the colour axis the dye does not tint) in the highlight's brightest fifth (the highlight: normals facing the half vector of light and camera) | 3-ply ≥ [`PLY_RATIO`] × 1-ply |
 //!
@@ -27,6 +28,7 @@
 pub mod geometry;
 pub mod measure;
 mod runner;
+mod weave;
 
 use crate::spec::ClothModel;
 use crate::Error;
@@ -34,7 +36,6 @@ use geometry::View;
 use glam::Vec3;
 use measure::{arms, chroma, lum, mean_rgb, Image};
 use runner::{Renders, Runner};
-use std::collections::BTreeMap;
 use std::fmt;
 use std::path::PathBuf;
 
@@ -53,9 +54,15 @@ pub const NOISE_SIGMAS: f64 = 4.0;
 pub const BLEED_MIN: f64 = 0.035;
 /// Claim 3: ours' weave contrast must exceed Irawan's by this factor (and Jin's, open).
 pub const WEAVE_MARGIN: f64 = 1.1;
+/// Claim 3 (the grazing parts): ours' grazing-to-facing luminance ratio must lie within this
+/// fraction of the explicit reference's (0.9 % off at 32 spp; 20 % off with shadowing off).
+pub const GRAZING_TOL: f64 = 0.1;
 /// Claim 5: 3-ply's fine contrast in the highlight over 1-ply's must reach this (1.16 at
 /// the test's settings; exactly 1 with the 3-ply yarn knitted as one ply).
 pub const PLY_RATIO: f64 = 1.08;
+
+/// The mark after a figure whose part of a claim fails.
+pub const FAILS: &str = "  ← fails";
 
 /// What [`check`] renders and how.
 #[derive(Clone, Debug)]
@@ -183,10 +190,18 @@ pub fn check(opts: &ClaimsOptions) -> Result<Vec<Claim>, Error> {
         )?);
     }
     if opts.wants(3) || opts.wants(4) {
-        let lamp = run.render("compare-lamp-sharp-front.ron", None)?;
-        let swatch = run.render("raking-swatch.ron", None)?;
-        let reference = run.render("raking-swatch-explicit.ron", None)?;
-        let (c3, c4) = claims_3_4(&lamp, &swatch, &reference)?;
+        let pair = |name: &str| -> Result<[Renders; 2], Error> {
+            Ok([
+                run.render(&format!("{name}.ron"), None)?,
+                run.render(&format!("{name}-explicit.ron"), None)?,
+            ])
+        };
+        let (c3, c4) = weave::claims_3_4(&weave::WeaveRenders {
+            lamp: run.render("compare-lamp-sharp-front.ron", None)?,
+            raking: pair("raking-swatch")?,
+            grazing: pair("grazing-swatch")?,
+            facing: pair("facing-swatch")?,
+        })?;
         out.extend([c3, c4].into_iter().filter(|c| opts.wants(c.number)));
     }
     if opts.wants(5) {
@@ -253,7 +268,7 @@ fn claim_1(r: &Renders) -> Result<Claim, Error> {
             arm.ratio,
             arm.on,
             arm.off,
-            if ok { "" } else { "  ← fails" }
+            if ok { "" } else { FAILS }
         );
     }
     figures += &format!("\n(ours ≥ {ARMS_OURS}, baselines within ±{ARMS_FLAT} of 1)");
@@ -308,7 +323,7 @@ fn claim_2(r: &Renders) -> Result<Claim, Error> {
             m.label(),
             along(c),
             lum(c),
-            if ok { "" } else { "  ← fails" }
+            if ok { "" } else { FAILS }
         );
     }
     figures += &format!(
@@ -321,122 +336,6 @@ fn claim_2(r: &Renders) -> Result<Claim, Error> {
         open: None,
         figures,
     })
-}
-
-/// The weave's contrast of every model of `r` on material `name`: the RMS relative
-/// luminance in the band of the weave repeat's fundamental frequencies (0.75× the lower to
-/// 1.25× the diagonal one), over the largest square patch (up to `max_n` px) around the
-/// material's middle in the image that lies on it. With a line describing the measurement.
-fn weave_contrast(
-    r: &Renders,
-    name: &str,
-    max_n: usize,
-) -> Result<(BTreeMap<ClothModel, f64>, String), Error> {
-    let v = &r.view;
-    let shade = v.mask(name);
-    let t = tile_axes(r, name, &shade)?;
-    let weave = &r.tiles[name].weave;
-    let (fu, fv) = (1.0 / (t.u_px * weave[0]), 1.0 / (t.v_px * weave[1]));
-    let (f_lo, f_hi) = (0.75 * fu.min(fv), (1.25 * fu.hypot(fv)).min(0.5));
-    // The largest patch (shrinking by 8 px) that lies on the material.
-    let n = (16..=max_n)
-        .rev()
-        .step_by(8)
-        .find(|&n| measure::patch_fits(&shade, v.width, v.height, t.centre, n))
-        .unwrap_or(0);
-    if n < 16 || (n as f64) < 3.0 / f_lo {
-        return Err(Error::Other(format!(
-            "{name:?} is too small in the image to measure its weave (a {n}-pixel patch, weave period {:.1} px)",
-            1.0 / f_lo
-        )));
-    }
-    let mut c = BTreeMap::new();
-    for (&m, [a, b]) in &r.images {
-        let p = measure::band_power(a, b, &shade, t.centre, n, f_lo, f_hi).ok_or_else(|| {
-            Error::Other(format!(
-                "{}'s {name:?} is black: no contrast to measure",
-                m.label()
-            ))
-        })?;
-        c.insert(m, p.max(0.0).sqrt());
-    }
-    let line = format!(
-        "weave repeat {:.1} × {:.1} px; {n}×{n} patch at pixel ({}, {}); band {f_lo:.3}–{f_hi:.3} cycles/px; RMS contrast in it: {}",
-        t.u_px * weave[0],
-        t.v_px * weave[1],
-        t.centre.0,
-        t.centre.1,
-        c.iter()
-            .map(|(m, v)| format!("{} {v:.4}", m.label()))
-            .collect::<Vec<_>>()
-            .join(", ")
-    );
-    Ok((c, line))
-}
-
-/// Claims 3 and 4: the weave's contrast on the shade under sharp (raking) front light; and
-/// for claim 3 also on the raking-light swatch against its explicit reference.
-fn claims_3_4(r: &Renders, swatch: &Renders, reference: &Renders) -> Result<(Claim, Claim), Error> {
-    let (c, lamp) = weave_contrast(r, "shade", 96)?;
-    let figures = format!("lamp: {lamp}");
-    let (sw, sw_line) = weave_contrast(swatch, "shade", 128)?;
-    let (rf, rf_line) = weave_contrast(reference, "shade", 128)?;
-    let c_ref = rf
-        .get(&ClothModel::Clothc)
-        .copied()
-        .ok_or_else(|| Error::Other("the explicit reference rendered no image".into()))?;
-    // The model whose weave contrast is nearest the reference's.
-    let off: Vec<(ClothModel, f64)> = sw.iter().map(|(&m, &v)| (m, v / c_ref - 1.0)).collect();
-    let nearest = off
-        .iter()
-        .min_by(|a, b| a.1.abs().total_cmp(&b.1.abs()))
-        .map(|x| x.0);
-    let get = |m: ClothModel| c.get(&m).copied();
-    let ours = get(ClothModel::Clothc);
-    // Against Irawan the claim is checked; against Jin our figures do not show it (ours and
-    // Jin's contrast are within the measure's noise, docs/figures.md), so that part is
-    // reported as open while it stays so.
-    let h3 = match (ours, get(ClothModel::Irawan), get(ClothModel::Jin)) {
-        (Some(o), Some(i), Some(_)) => o > WEAVE_MARGIN * i,
-        _ => false,
-    } && nearest == Some(ClothModel::Clothc)
-        && off.len() == 3;
-    let swatch_figures = format!(
-        "swatch: {sw_line}\nexplicit reference: {rf_line}\noff the reference: {}",
-        off.iter()
-            .map(|(m, v)| format!("{} {:+.1} %", m.label(), 100.0 * v))
-            .collect::<Vec<_>>()
-            .join(", ")
-    );
-    let open3 = match (ours, get(ClothModel::Jin)) {
-        (Some(o), Some(j)) if o <= WEAVE_MARGIN * j => Some(format!(
-            "more visible than with Jin (ours / Jin = {:.3}, not above {WEAVE_MARGIN})",
-            o / j
-        )),
-        _ => None,
-    };
-    let h4 = match get(ClothModel::Sadeghi) {
-        Some(s) => c.len() == 4 && c.iter().all(|(&m, &v)| m == ClothModel::Sadeghi || v > s),
-        None => false,
-    };
-    Ok((
-        Claim {
-            number: 3,
-            title: "front light: the weave structure more visible than with Irawan and Jin",
-            holds: h3,
-            open: open3,
-            figures: format!(
-                "{figures}\n{swatch_figures}\n(lamp: ours above {WEAVE_MARGIN} × Irawan's; and Jin's, open; swatch: ours nearest the reference)"
-            ),
-        },
-        Claim {
-            number: 4,
-            title: "Sadeghi et al. (far field): the least fine geometric detail",
-            holds: h4,
-            open: None,
-            figures: format!("{figures}\n(Sadeghi below every other model)"),
-        },
-    ))
 }
 
 /// Claim 5: the 3-ply knit's highlights broken up against the single-ply one's.
