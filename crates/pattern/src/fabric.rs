@@ -9,6 +9,15 @@ use glam::{DVec2, DVec3};
 
 use crate::spec::{Appearance, Twist};
 
+/// The most centreline points a tile may hold, after it is repeated for the ply twist and for
+/// near-square texels ([`Fabric::twist_repeats`], [`Fabric::squared`]): the bound on the
+/// compile's memory that does not grow with the resolution, checked before the tile is
+/// repeated. The rasteriser keeps about 200 bytes per point (a 128-byte segment, its cull
+/// record and grid entries), so about 3.4 GB here: twice what the largest woven tile the
+/// readers accept (2¹⁸ crossings × 16 points × 2 sets) holds before it is repeated, about
+/// what a 4096² compile of the largest real draft takes in all (docs/benchmarks.md).
+pub const MAX_TILE_POINTS: usize = 1 << 24;
+
 /// What a yarn is in its pattern.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum YarnKind {
@@ -153,11 +162,16 @@ impl Fabric {
         }
     }
 
+    /// The repeats along the shorter side that make texels close to square: the sides' ratio,
+    /// rounded, within 1 to 16.
+    pub fn square_repeats(&self) -> usize {
+        square_repeats_of(self.tile)
+    }
+
     /// Repeats the tile along its shorter side so that texels are close to square: `k` repeats
-    /// where the sides' ratio rounds to `k ≥ 2` (at most 16).
+    /// where the sides' ratio rounds to `k ≥ 2` (at most 16, [`Fabric::square_repeats`]).
     pub fn squared(self) -> Fabric {
-        let ratio = self.tile.x.max(self.tile.y) / self.tile.x.min(self.tile.y);
-        let k = (ratio.round() as usize).clamp(1, 16);
+        let k = self.square_repeats();
         if k < 2 {
             return self;
         }
@@ -166,6 +180,21 @@ impl Fabric {
         } else {
             self.repeated(k, 1)
         }
+    }
+
+    /// The centreline points of all yarns.
+    pub fn points(&self) -> usize {
+        self.yarns.iter().map(|y| y.points.len()).sum()
+    }
+}
+
+/// [`Fabric::square_repeats`] of a tile of size `tile` (mm).
+pub fn square_repeats_of(tile: DVec2) -> usize {
+    let ratio = tile.x.max(tile.y) / tile.x.min(tile.y);
+    if ratio.is_finite() {
+        (ratio.round() as usize).clamp(1, 16)
+    } else {
+        1
     }
 }
 
@@ -185,6 +214,11 @@ impl Fabric {
     /// realised ply twist is within 1.5° of the requested one, or the closest one when none is.
     /// (A tighter bound can need many repeats, and each costs texels per thread.)
     pub fn twist_repeats(&self) -> (usize, usize) {
+        self.twist_repeats_within(16)
+    }
+
+    /// [`Fabric::twist_repeats`] with at most `max` repeats in all (`nx · ny ≤ max`, at least 1).
+    pub fn twist_repeats_within(&self, max: usize) -> (usize, usize) {
         let err = |nx: usize, ny: usize| {
             self.yarns
                 .iter()
@@ -198,7 +232,7 @@ impl Fabric {
                 .fold(0.0, f64::max)
         };
         let mut best: Option<((usize, usize), f64)> = None;
-        for cost in 1..=16 {
+        for cost in 1..=max.clamp(1, 16) {
             for nx in 1..=cost {
                 if cost % nx != 0 {
                     continue;

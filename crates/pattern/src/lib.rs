@@ -261,8 +261,9 @@ impl Loaded {
             PatternSpec::Knit(k) => knit::lower_knit(k, &src)?,
         };
         // Enough repeats along the yarns for the ply twist to come within 1.5° of the request
-        // (the ply pattern must wrap with the tile), then near-square texels.
-        let (nx, ny) = f.twist_repeats();
+        // (the ply pattern must wrap with the tile), then near-square texels; both within
+        // the tile's point bound, checked before anything is repeated.
+        let (nx, ny) = self.repeats(&f)?;
         let f = if (nx, ny) == (1, 1) {
             f
         } else {
@@ -276,6 +277,52 @@ impl Loaded {
                 .unwrap_or_default();
         }
         Ok(f)
+    }
+
+    /// The ply-twist repeats of `f` that, with the near-square repeats after them, keep the
+    /// tile within [`fabric::MAX_TILE_POINTS`]: the best twist that fits (fewer repeats,
+    /// a coarser twist, when the best one would not). An error when not even the tile
+    /// itself, squared, fits.
+    fn repeats(&self, f: &Fabric) -> Result<(usize, usize), PatternError> {
+        let points = f.points().max(1);
+        let total = |nx: usize, ny: usize| {
+            let t = glam::DVec2::new(f.tile.x * nx as f64, f.tile.y * ny as f64);
+            points.saturating_mul(nx * ny * fabric::square_repeats_of(t))
+        };
+        for budget in (1..=16usize).rev() {
+            let (nx, ny) = f.twist_repeats_within(budget);
+            if total(nx, ny) <= fabric::MAX_TILE_POINTS {
+                return Ok((nx, ny));
+            }
+        }
+        let k = f.square_repeats();
+        let hint = if self.draft.is_some() {
+            "; a draft whose warp and weft differ that much often lacks a `Units=` line in \
+             [WARP] or [WEFT] (a spacing then reads as decipoints): check the draft's spacing \
+             and units"
+        } else {
+            ""
+        };
+        let msg = if k > 1 {
+            format!(
+                "the tile is {:.4} × {:.4} mm, and repeated {k}× along its shorter side for \
+                 near-square texels it would hold {} centreline points, more than the {} one \
+                 tile may have (the bound on the compile's memory){hint}",
+                f.tile.x,
+                f.tile.y,
+                points.saturating_mul(k),
+                fabric::MAX_TILE_POINTS
+            )
+        } else {
+            format!(
+                "the tile holds {points} centreline points, more than the {} one tile may have \
+                 (the bound on the compile's memory): make the pattern's repeat smaller{hint}",
+                fabric::MAX_TILE_POINTS
+            )
+        };
+        Err(PatternError {
+            diagnostics: vec![error::Diagnostic::new(self.source.name.clone(), msg)],
+        })
     }
 
     /// Content hash of everything a compile depends on.

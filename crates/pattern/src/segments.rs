@@ -5,7 +5,8 @@
 //! [`Cull`] record (one cache line each), then evaluates the rest with [`local`].
 //!
 //! The grid's cells are no wider than half the thinnest yarn and no longer than a typical
-//! segment, within [`GRID_AXIS_MAX`] per axis and [`GRID_CELLS_MAX`] in all: finer cells only
+//! segment, within [`GRID_AXIS_MAX`] per axis, [`GRID_CELLS_MAX`] in all and [`GRID_ENTRIES_MAX`]
+//! entries (coarser cells when a wide yarn would cover too many thin ones): finer cells only
 //! change the time, never the result.
 
 use glam::{DVec2, DVec3};
@@ -83,6 +84,10 @@ pub(crate) struct Grid {
 /// The most cells per axis of the segment grid, and in all (4 bytes each in `offsets`).
 pub(crate) const GRID_AXIS_MAX: usize = 4096;
 pub(crate) const GRID_CELLS_MAX: usize = 1 << 22;
+/// The most cell entries (segment indices, 4 bytes each) the grid may hold: 256 MiB. With
+/// [`MAX_TILE_POINTS`](crate::fabric::MAX_TILE_POINTS) segments of which each covers one cell
+/// (the grid's own cells at their coarsest), this always fits.
+pub(crate) const GRID_ENTRIES_MAX: u64 = 1 << 26;
 
 /// Lateral coordinate `x ∈ [-1, 1]`, parameter `t`, envelope `e = √(1 − r²)` and centre height
 /// of the closest point of segment `s` to `q`, whose distance along the segment from its start
@@ -197,44 +202,59 @@ pub(crate) fn build_grid(tile: DVec2, segs: &[Segment], caps: &[f64]) -> Grid {
         nx = nx.div_ceil(2);
         ny = ny.div_ceil(2);
     }
-    let cell = DVec2::new(tile.x / nx as f64, tile.y / ny as f64);
     // Each segment's cells, as a range of the periodic grid (visited twice: count, then fill).
-    let ranges: Vec<(i64, i64, i64, i64)> = segs
-        .par_iter()
-        .enumerate()
-        .map(|(k, s)| {
-            // The tube's footprint is the segment's rectangle, widened by the half width
-            // across and by the cap reach along (only the outer side of a bend needs the
-            // round cap).
-            let b2 = s.a2 + s.dir2 * s.len2;
-            let across = s.perp2() * s.half_width;
-            let along = s.dir2 * caps[k];
-            let corners = [
-                s.a2 - along + across,
-                s.a2 - along - across,
-                b2 + along + across,
-                b2 + along - across,
-            ];
-            let p0 = corners.iter().fold(DVec2::INFINITY, |m, c| m.min(*c));
-            let p1 = corners.iter().fold(DVec2::NEG_INFINITY, |m, c| m.max(*c));
-            let (i0, i1) = (
-                (p0.x / cell.x).floor() as i64,
-                (p1.x / cell.x).floor() as i64,
-            );
-            let (j0, j1) = (
-                (p0.y / cell.y).floor() as i64,
-                (p1.y / cell.y).floor() as i64,
-            );
-            // A footprint wider than the tile covers every cell once: clamp the ranges so
-            // that each cell is visited at most once, whatever the footprint's size.
-            (
-                i0,
-                i1.min(i0 + nx as i64 - 1),
-                j0,
-                j1.min(j0 + ny as i64 - 1),
-            )
-        })
-        .collect();
+    let ranges_for = |nx: usize, ny: usize| -> Vec<(i64, i64, i64, i64)> {
+        let cell = DVec2::new(tile.x / nx as f64, tile.y / ny as f64);
+        segs.par_iter()
+            .enumerate()
+            .map(|(k, s)| {
+                // The tube's footprint is the segment's rectangle, widened by the half width
+                // across and by the cap reach along (only the outer side of a bend needs the
+                // round cap).
+                let b2 = s.a2 + s.dir2 * s.len2;
+                let across = s.perp2() * s.half_width;
+                let along = s.dir2 * caps[k];
+                let corners = [
+                    s.a2 - along + across,
+                    s.a2 - along - across,
+                    b2 + along + across,
+                    b2 + along - across,
+                ];
+                let p0 = corners.iter().fold(DVec2::INFINITY, |m, c| m.min(*c));
+                let p1 = corners.iter().fold(DVec2::NEG_INFINITY, |m, c| m.max(*c));
+                let (i0, i1) = (
+                    (p0.x / cell.x).floor() as i64,
+                    (p1.x / cell.x).floor() as i64,
+                );
+                let (j0, j1) = (
+                    (p0.y / cell.y).floor() as i64,
+                    (p1.y / cell.y).floor() as i64,
+                );
+                // A footprint wider than the tile covers every cell once: clamp the ranges so
+                // that each cell is visited at most once, whatever the footprint's size.
+                (
+                    i0,
+                    i1.min(i0 + nx as i64 - 1),
+                    j0,
+                    j1.min(j0 + ny as i64 - 1),
+                )
+            })
+            .collect()
+    };
+    // Coarser cells while the entries would pass their bound (yarns of very different
+    // widths: cells sized for the thinnest, footprints of the widest).
+    let entries = |r: &[(i64, i64, i64, i64)]| -> u64 {
+        r.iter()
+            .map(|&(i0, i1, j0, j1)| (i1 - i0 + 1).max(0) as u64 * (j1 - j0 + 1).max(0) as u64)
+            .sum()
+    };
+    let mut ranges = ranges_for(nx, ny);
+    while entries(&ranges) > GRID_ENTRIES_MAX && nx * ny > 1 {
+        nx = nx.div_ceil(2);
+        ny = ny.div_ceil(2);
+        ranges = ranges_for(nx, ny);
+    }
+    let cell = DVec2::new(tile.x / nx as f64, tile.y / ny as f64);
     let cell_of =
         |i: i64, j: i64| (j.rem_euclid(ny as i64) as usize) * nx + i.rem_euclid(nx as i64) as usize;
     let mut counts = vec![0u32; nx * ny + 1];
@@ -277,4 +297,85 @@ pub(crate) fn z_extent(segs: &[Segment]) -> (f64, f64) {
             let zh = s.az.max(s.bz) + s.vert_half;
             (lo.min(zl), hi.max(zh))
         })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::fabric::{PlyStructure, YarnKind};
+    use crate::spec::{Appearance, Twist};
+
+    fn yarn(kind: YarnKind, points: Vec<DVec3>, period: DVec2, half_width: f64) -> YarnCurve {
+        YarnCurve {
+            kind,
+            thread: 0,
+            yarn_name: kind.name().into(),
+            points,
+            period,
+            half_width,
+            half_thickness: 0.5 * half_width,
+            plies: PlyStructure {
+                count: 1,
+                twist: 0.0,
+                direction: Twist::S,
+                fiber_twist: 0.0,
+                fiber_direction: Twist::S,
+            },
+            appearance: Appearance::default(),
+            segment_colors: Vec::new(),
+            ply_rate: 0.0,
+            effective_ply_twist: 0.0,
+        }
+    }
+
+    /// A yarn 1000× thinner than its neighbour sizes the cells for itself; the wide one's
+    /// footprints would then cover millions of cells each. The grid coarsens instead of
+    /// holding hundreds of millions of entries, and still lists every segment a point's
+    /// cell is covered by.
+    #[test]
+    fn the_grid_stays_within_its_entries_bound_when_yarn_widths_differ() {
+        let tile = DVec2::new(40.0, 40.0);
+        let wide: Vec<DVec3> = (0..=64)
+            .map(|k| DVec3::new(20.0, 40.0 * k as f64 / 64.0, 0.0))
+            .collect();
+        let thin: Vec<DVec3> = (0..=4)
+            .map(|k| DVec3::new(10.0 * k as f64, 5.0, 0.0))
+            .collect();
+        // 24 wide yarns over one another (as loops overlap in a knit) and one thin one.
+        let mut yarns = vec![yarn(YarnKind::Weft, thin, DVec2::new(40.0, 0.0), 0.01)];
+        yarns.extend(
+            (0..24).map(|_| yarn(YarnKind::Warp, wide.clone(), DVec2::new(0.0, 40.0), 19.0)),
+        );
+        let fabric = Fabric {
+            name: "widths".into(),
+            tile,
+            yarns,
+            interlacement_rows: vec!["X".into()],
+        };
+        let (segs, caps) = build_segments(&fabric);
+        // Cells sized for the thin yarn (0.005 mm, clamped to 2048² cells of 0.0195 mm):
+        // each wide yarn's footprints then cover about 38 × 40 mm / 0.0195² mm² = 4 M cells,
+        // 96 M entries for the 24, over the 2^26 = 67 M bound.
+        let g = build_grid(tile, &segs, &caps);
+        assert!(g.nx < 2048, "the grid did not coarsen: {} × {}", g.nx, g.ny);
+        assert!(
+            g.indices.len() as u64 <= GRID_ENTRIES_MAX,
+            "{}",
+            g.indices.len()
+        );
+        assert_eq!(*g.offsets.last().unwrap() as usize, g.indices.len());
+        // Every segment is listed in the cell of its own start point.
+        for (k, s) in segs.iter().enumerate() {
+            let (i, j) = (
+                (s.a2.x / g.cell.x).floor().rem_euclid(g.nx as f64) as usize,
+                (s.a2.y / g.cell.y).floor().rem_euclid(g.ny as f64) as usize,
+            );
+            let c = j * g.nx + i;
+            let list = &g.indices[g.offsets[c] as usize..g.offsets[c + 1] as usize];
+            assert!(
+                list.contains(&(k as u32)),
+                "segment {k} missing from its cell"
+            );
+        }
+    }
 }

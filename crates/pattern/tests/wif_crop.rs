@@ -204,3 +204,45 @@ fn an_endless_file_is_refused_at_the_size_limit() {
         "{e}"
     );
 }
+
+/// A draft whose weft section lost its `Units=` line reads the weft's spacing as decipoints:
+/// the tile is 150 × 0.53 mm. Repeated 16× for near-square texels it would need 46 M
+/// centreline points (about 9 GB at compile), and the crossings check, made before the
+/// repeat, passes it. It is refused before anything is repeated, and the error says what
+/// to look for.
+#[test]
+fn a_tile_whose_repeats_would_pass_the_point_bound_is_refused_before_repeating() {
+    let (dir, d) = setup();
+    let text = wif_text(&d).replacen("[WEFT]\nUnits=centimeters\n", "[WEFT]\n", 1);
+    assert!(!text.contains("[WEFT]\nUnits"));
+    std::fs::write(dir.path().join("nounits.wif"), text).unwrap();
+    let ron = r#"Woven(weave: Wif("nounits.wif"), threads: (warp: (1, 300), weft: (1, 300)))"#;
+    let e = lower(ron, dir.path()).unwrap_err();
+    assert!(e.contains("repeated 16× along its shorter side"), "{e}");
+    assert!(
+        e.contains(&clothc_pattern::fabric::MAX_TILE_POINTS.to_string()),
+        "{e}"
+    );
+    assert!(e.contains("Units="), "{e}");
+}
+
+/// Near the bound, the ply twist gets fewer repeats (a coarser realised twist) rather than
+/// an error or a tile over the bound.
+#[test]
+fn the_ply_twist_repeats_stay_within_the_point_bound() {
+    let (dir, _) = setup();
+    let ron = r#"Woven(
+        weave: Wif("big.wif"),
+        threads: (warp: (1, 400), weft: (1, 400)),
+        warp: (plies: 3, ply_twist: 17.0),
+        weft: (plies: 3, ply_twist: 17.0),
+    )"#;
+    let f = lower(ron, dir.path()).unwrap();
+    let unrepeated = 2 * 400 * 400 * 16;
+    assert!(f.points() >= unrepeated, "{}", f.points());
+    assert!(
+        f.points() <= clothc_pattern::fabric::MAX_TILE_POINTS,
+        "{} points",
+        f.points()
+    );
+}
