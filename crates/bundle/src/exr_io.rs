@@ -13,6 +13,7 @@ use exr::prelude::*;
 use std::result::Result;
 
 use crate::exr_write::{write_parts, Packing, Part, Samples};
+use crate::limits::ExrLimits;
 use crate::maps::{Maps, SideMaps, QUANTITIES, SIDES};
 use crate::BundleError;
 
@@ -84,8 +85,20 @@ pub fn read_map_parts(
     tile_mm: [f32; 2],
     present: &dyn Fn(&str) -> bool,
 ) -> Result<Maps, BundleError> {
-    let image = read_exr(path)?;
+    crate::limits::check_resolution(resolution).map_err(|e| BundleError::invalid(path, e))?;
     let n = resolution as usize;
+    let limits = ExrLimits {
+        parts: SIDES.len() * QUANTITIES.len(),
+        width: n,
+        height: n,
+        channels: QUANTITIES.iter().map(|(_, c)| c.len()).max().unwrap_or(1),
+    };
+    // The decoded file and the maps built from it, both at once at the peak.
+    let channels: usize = QUANTITIES.iter().map(|(_, c)| c.len()).sum();
+    let need = 2 * (SIDES.len() * channels * 4 * n * n) as u64;
+    crate::limits::check_memory(need, &format!("reading {n}×{n} maps"))
+        .map_err(|e| BundleError::invalid(path, e))?;
+    let image = read_exr(path, &limits)?;
     let mut maps = Maps {
         resolution,
         tile_mm,
@@ -122,16 +135,24 @@ pub fn read_map_parts(
     Ok(maps)
 }
 
-/// A whole multi-part EXR, with a clear error for foreign, truncated or corrupt files.
-pub fn read_exr(path: &Path) -> Result<FlatImage, BundleError> {
-    let head =
-        std::fs::read(path).map_err(|e| BundleError::io(path, format!("cannot read: {e}")))?;
+/// A whole multi-part EXR, with a clear error for foreign, truncated or corrupt files, and for
+/// one that declares more than `limits` allows: the file's size is bounded by what such
+/// parts can take, and the headers are checked before any pixel is decoded
+/// ([`crate::limits::check_exr_headers`]).
+pub fn read_exr(path: &Path, limits: &ExrLimits) -> Result<FlatImage, BundleError> {
+    // Uncompressed, each part's pixels; every scan line block has a 16-byte header and offset
+    // (at most one block per line); deflate adds well under 1 %; and the headers themselves.
+    let raw = (limits.parts * limits.width * limits.height * limits.channels * 4) as u64;
+    let max = raw + raw / 64 + (limits.parts * limits.height * 16) as u64 + (1 << 20);
+    let head = crate::limits::read_limited(path, max, "an OpenEXR file of this bundle")
+        .map_err(|e| BundleError::io(path, format!("cannot read: {e}")))?;
     if head.len() < 4 || head[..4] != EXR_MAGIC {
         return Err(BundleError::invalid(
             path,
             "not an OpenEXR file (wrong magic number): the bundle holds a foreign file",
         ));
     }
+    crate::limits::check_exr_headers(&head, limits).map_err(|e| BundleError::invalid(path, e))?;
     read()
         .no_deep_data()
         .largest_resolution_level()

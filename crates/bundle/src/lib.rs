@@ -12,6 +12,7 @@
 
 pub mod exr_io;
 pub mod exr_write;
+pub mod limits;
 pub mod manifest;
 pub mod maps;
 
@@ -133,6 +134,9 @@ pub fn map_parts() -> Vec<PartRecord> {
 
 /// Writes a directory atomically: `fill` writes into a fresh temporary sibling of `dest`,
 /// which then replaces `dest` (an existing `dest` is moved aside first and removed after).
+/// An existing `dest` with the same manifest is kept as it is, so two processes writing the
+/// same bundle at once (two runs on one cache) both succeed and leave one bundle, and a
+/// reader of the first never finds it missing.
 pub fn write_dir_atomically(
     dest: &Path,
     fill: impl FnOnce(&Path) -> Result<(), BundleError>,
@@ -167,22 +171,47 @@ pub fn write_dir_atomically(
         let _ = fs::remove_dir_all(&tmp);
         return Err(e);
     }
+    // Another process (a second run on the same cache) may have written the same bundle
+    // meanwhile: the stages are pure, so the same manifest means the same bundle, and the
+    // one in place stays (no moment without it for a reader of that process).
+    if same_manifest(&tmp, dest) {
+        let _ = fs::remove_dir_all(&tmp);
+        return Ok(());
+    }
     let old = parent.join(format!(".{name}.old-{}", std::process::id()));
     let had_old = dest.exists();
     if had_old {
         fs::rename(dest, &old).map_err(|e| BundleError::io(dest, e))?;
     }
     if let Err(e) = fs::rename(&tmp, dest) {
+        // Renaming onto a directory that appeared since (a concurrent writer won the race)
+        // fails; with the same manifest that is the bundle this write would have made.
+        let won_by_other = !had_old && same_manifest(&tmp, dest);
         if had_old {
             let _ = fs::rename(&old, dest);
         }
         let _ = fs::remove_dir_all(&tmp);
+        if won_by_other {
+            return Ok(());
+        }
         return Err(BundleError::io(dest, e));
     }
     if had_old {
         let _ = fs::remove_dir_all(&old);
     }
     Ok(())
+}
+
+/// Whether the bundles at `a` and `b` have byte-identical manifests (the manifest holds the
+/// content hash of the inputs and settings, and no timings).
+fn same_manifest(a: &Path, b: &Path) -> bool {
+    match (
+        fs::read(a.join("manifest.ron")),
+        fs::read(b.join("manifest.ron")),
+    ) {
+        (Ok(x), Ok(y)) => x == y,
+        _ => false,
+    }
 }
 
 /// Only a directory holding a clothc manifest (of any stage or version) may be replaced: a
@@ -261,10 +290,11 @@ pub fn read_manifest_of<T: serde::de::DeserializeOwned>(
             },
         });
     }
-    let text = fs::read_to_string(&path).map_err(|e| BundleError::NotABundle {
-        path: dir.display().to_string(),
-        reason: format!("cannot read manifest.ron ({e})"),
-    })?;
+    let text = limits::read_text_limited(&path, limits::MAX_TEXT_FILE_BYTES, "a manifest")
+        .map_err(|e| BundleError::NotABundle {
+            path: dir.display().to_string(),
+            reason: format!("cannot read manifest.ron ({e})"),
+        })?;
     let err = |e: ron::error::SpannedError| BundleError::Manifest {
         path: path.display().to_string(),
         line: e.span.start.line,

@@ -175,7 +175,10 @@ fn size_mismatch_missing_part_and_bad_values_are_reported() {
     // Maps of 8 texels under a manifest that says 4.
     write_map_bundle(&d, &manifest(4), &maps(8)).unwrap();
     let e = err(&d);
-    assert!(e.contains("8×8 texels, but the manifest says 4×4"), "{e}");
+    assert!(
+        e.contains("declares 8×8 pixels (its dataWindow), more than the 4×4 expected"),
+        "{e}"
+    );
 
     let mut bad = maps(4);
     bad.front.height[5] = f32::NAN;
@@ -331,4 +334,77 @@ fn parts_nobody_reads_may_be_left_out() {
     fs::write(f.join("manifest.ron"), &text).unwrap();
     fs::copy(d.join("maps.exr"), f.join("maps.exr")).unwrap();
     assert!(err(&f).contains("front.height"), "{}", err(&f));
+}
+
+/// `bytes` (an OpenEXR file) with every header's `dataWindow` widened to `xmax`.
+fn widen_data_windows(bytes: &[u8], xmax: i32) -> Vec<u8> {
+    let key = b"dataWindow\0box2i\0";
+    let mut out = bytes.to_vec();
+    let mut found = 0;
+    for i in 0..out.len().saturating_sub(key.len() + 20) {
+        if &out[i..i + key.len()] == key {
+            // size (4 bytes), then xmin, ymin, xmax, ymax.
+            let at = i + key.len() + 4 + 8;
+            out[at..at + 4].copy_from_slice(&xmax.to_le_bytes());
+            found += 1;
+        }
+    }
+    assert!(found > 0, "no dataWindow attribute");
+    out
+}
+
+/// A corrupt `dataWindow` (a part claiming 2²⁸ pixels a row) is refused from the header,
+/// before the pixels are read: the reader used to try to allocate 64 GB and abort.
+#[test]
+fn a_corrupt_data_window_is_refused_before_any_pixel_is_read() {
+    let t = tempfile::tempdir().unwrap();
+    let d = t.path().join("d.bundle");
+    write(&d, 16);
+    let bytes = fs::read(d.join("maps.exr")).unwrap();
+    fs::write(d.join("maps.exr"), widen_data_windows(&bytes, 1 << 28)).unwrap();
+    let e = err(&d);
+    assert!(
+        e.contains("maps.exr") && e.contains("dataWindow") && e.contains("more than the 16×16"),
+        "{e}"
+    );
+    // A resolution out of range in the manifest is named before anything is allocated.
+    write(&d, 16);
+    let m = fs::read_to_string(d.join("manifest.ron")).unwrap();
+    fs::write(
+        d.join("manifest.ron"),
+        m.replacen("resolution: 16,", "resolution: 4000000000,", 1),
+    )
+    .unwrap();
+    let e = err(&d);
+    assert!(
+        e.contains("resolution 4000000000 is out of range: it must be in [1, 16384]"),
+        "{e}"
+    );
+}
+
+/// Writing a bundle whose manifest is the one already in place (a second run on the same
+/// cache writing the same entry) keeps the one in place, untouched: a reader of it never
+/// finds it missing. A different manifest replaces it.
+#[test]
+fn the_same_bundle_written_again_keeps_the_one_in_place() {
+    let t = tempfile::tempdir().unwrap();
+    let d = t.path().join("d.bundle");
+    write(&d, 4);
+    // A marker that a replacement would remove.
+    fs::write(d.join("marker"), "first").unwrap();
+    write(&d, 4);
+    assert_eq!(fs::read_to_string(d.join("marker")).unwrap(), "first");
+    write(&d, 8);
+    assert!(
+        !d.join("marker").exists(),
+        "a different bundle must replace it"
+    );
+    assert_eq!(read_manifest(&d).unwrap().resolution, 8);
+    let left: Vec<_> = fs::read_dir(t.path())
+        .unwrap()
+        .flatten()
+        .map(|e| e.file_name().to_string_lossy().to_string())
+        .filter(|n| n != "d.bundle")
+        .collect();
+    assert!(left.is_empty(), "{left:?}");
 }

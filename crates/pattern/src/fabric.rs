@@ -12,10 +12,11 @@ use crate::spec::{Appearance, Twist};
 /// The most centreline points a tile may hold, after it is repeated for the ply twist and for
 /// near-square texels ([`Fabric::twist_repeats`], [`Fabric::squared`]): the bound on the
 /// compile's memory that does not grow with the resolution, checked before the tile is
-/// repeated. The rasteriser keeps about 200 bytes per point (a 128-byte segment, its cull
-/// record and grid entries), so about 3.4 GB here: twice what the largest woven tile the
-/// readers accept (2¹⁸ crossings × 16 points × 2 sets) holds before it is repeated, about
-/// what a 4096² compile of the largest real draft takes in all (docs/benchmarks.md).
+/// repeated. The rasteriser keeps at most 256 bytes per point
+/// ([`crate::raster::BYTES_PER_POINT`]), so at most 4 GiB here, beside the maps: twice what
+/// the largest woven tile the readers accept (2¹⁸ crossings × 16 points × 2 sets) holds
+/// before it is repeated. The compile also refuses a tile whose maps and points do not fit
+/// in the machine's available memory.
 pub const MAX_TILE_POINTS: usize = 1 << 24;
 
 /// What a yarn is in its pattern.

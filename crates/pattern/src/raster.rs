@@ -104,6 +104,17 @@ pub fn memory_estimate(resolution: u32) -> u64 {
     texels * 2 * 2 * per_texel_maps
 }
 
+/// Bytes the rasteriser keeps per centreline point, an upper bound: a 128-byte segment, its
+/// 64-byte cull record, its cap reach and grid entries, and the yarn's own points. (Measured:
+/// a 1,500-row knit chart of 9.6 M points compiles in 2.4 GB at 32².)
+pub const BYTES_PER_POINT: u64 = 256;
+
+/// Bytes of memory the rasteriser's segments need for a tile of `points` centreline points,
+/// beside [`memory_estimate`]'s maps: at most 4 GiB, at [`MAX_TILE_POINTS`](crate::fabric::MAX_TILE_POINTS).
+pub fn centreline_memory(points: usize) -> u64 {
+    points as u64 * BYTES_PER_POINT
+}
+
 /// Rasterises a fabric. `progress` is called with the number of texel rows finished since the
 /// last call; it may be called from several threads.
 pub fn rasterise(

@@ -380,7 +380,7 @@ impl Default for Jitter {
     }
 }
 
-pub const MAX_RESOLUTION: u32 = 16384;
+pub const MAX_RESOLUTION: u32 = clothc_bundle::limits::MAX_MAP_RESOLUTION;
 
 /// Range check shared by the deserializers and the CLI overrides.
 pub fn check_range<T: PartialOrd + std::fmt::Display + Copy>(

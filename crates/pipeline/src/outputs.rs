@@ -81,7 +81,7 @@ pub(crate) fn write_seconds(dir: &Path, total: f64, split: Option<(f64, f64)>) {
 }
 
 pub(crate) fn read_json(dir: &Path) -> Option<serde_json::Value> {
-    serde_json::from_str(&std::fs::read_to_string(seconds_file(dir)).ok()?).ok()
+    serde_json::from_str(&crate::run::read_text(&seconds_file(dir), "a timings file").ok()?).ok()
 }
 
 pub(crate) fn read_seconds(dir: &Path) -> Option<f64> {

@@ -186,9 +186,14 @@ pub(crate) fn scene_path(pipeline: &Path, spec: &PipelineSpec) -> PathBuf {
     resolve(pipeline, spec).scene
 }
 
+/// A scene or pipeline file's text, within [`clothc_bundle::limits::MAX_TEXT_FILE_BYTES`].
+pub fn read_text(path: &Path, what: &str) -> Result<String, String> {
+    clothc_bundle::limits::read_text_limited(path, clothc_bundle::limits::MAX_TEXT_FILE_BYTES, what)
+}
+
 /// Reads and checks a pipeline file.
 pub fn read_pipeline(path: &Path) -> Result<PipelineSpec, Error> {
-    let text = std::fs::read_to_string(path).map_err(|e| Error::Input {
+    let text = read_text(path, "a pipeline").map_err(|e| Error::Input {
         file: path.display().to_string(),
         field: String::new(),
         msg: format!("cannot read the pipeline file: {e}"),
@@ -307,7 +312,7 @@ pub fn run_spec(
     let spec = &with_preset(spec, preset, opts.spp.is_some());
     let paths = resolve(pipeline, spec);
     let pfile = pipeline.display().to_string();
-    let scene_text = std::fs::read_to_string(&paths.scene).map_err(|e| Error::Input {
+    let scene_text = read_text(&paths.scene, "a scene").map_err(|e| Error::Input {
         file: pfile.clone(),
         field: "scene".into(),
         msg: format!("cannot read {}: {e}", paths.scene.display()),
@@ -648,7 +653,7 @@ pub fn run_spec(
         let key_file = out_dir.join("render.key");
         let up_to_date = !opts.force
             && image.is_file()
-            && std::fs::read_to_string(&key_file).is_ok_and(|k| k.trim() == render_key);
+            && read_text(&key_file, "a cache key").is_ok_and(|k| k.trim() == render_key);
         let what = if multi {
             format!("render {}", model.name())
         } else {

@@ -53,7 +53,7 @@ pub fn compile_parts(
     let parts = map_parts_without(omit).map_err(Error::Other)?;
     let hash = compile_hash(loaded, settings, omit);
     let fabric = loaded.lower().map_err(|e| Error::Pattern(e.to_string()))?;
-    check_memory(settings.resolution)?;
+    check_memory(settings.resolution, fabric.points())?;
     let resolution = settings.resolution;
     let bar = LazyBar::new(
         resolution as u64,
@@ -102,27 +102,17 @@ pub fn compile_parts(
     })
 }
 
-/// Refuses a resolution whose maps cannot fit in this machine's available memory, before
-/// spending minutes on it (Linux: `MemAvailable` in /proc/meminfo; elsewhere no check).
-pub fn check_memory(resolution: u32) -> Result<(), Error> {
-    let need = clothc_pattern::memory_estimate(resolution);
-    let Some(avail) = std::fs::read_to_string("/proc/meminfo").ok().and_then(|m| {
-        m.lines()
-            .find(|l| l.starts_with("MemAvailable:"))
-            .and_then(|l| l.split_whitespace().nth(1)?.parse::<u64>().ok())
-            .map(|kb| kb * 1024)
-    }) else {
-        return Ok(());
-    };
-    if need > avail {
-        let gb = |b: u64| b as f64 / (1u64 << 30) as f64;
-        return Err(Error::Other(format!(
-            "resolution {resolution}: a {resolution}×{resolution} compile needs about {:.1} GiB of memory, but {:.1} GiB are available; use a lower resolution",
-            gb(need),
-            gb(avail)
-        )));
-    }
-    Ok(())
+/// Refuses a compile at `resolution` of a tile with `points` centreline points whose maps and
+/// segments cannot fit in this machine's available memory, before spending minutes on it
+/// (Linux: `MemAvailable` in /proc/meminfo; elsewhere no check).
+pub fn check_memory(resolution: u32, points: usize) -> Result<(), Error> {
+    let need = clothc_pattern::memory_estimate(resolution)
+        + clothc_pattern::raster::centreline_memory(points);
+    clothc_bundle::limits::check_memory(
+        need,
+        &format!("resolution {resolution}: a {resolution}×{resolution} compile of this tile ({points} centreline points)"),
+    )
+    .map_err(|e| Error::Other(format!("{e}; use a lower resolution or a smaller repeat")))
 }
 
 /// The cache key of precomputing the bundle with hash `input_hash`.

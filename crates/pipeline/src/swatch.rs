@@ -134,7 +134,7 @@ pub fn render_bundle(
                     "--lighting chooses the lights of the built-in swatch scene; a --scene file has its own lights".into(),
                 ));
             }
-            let text = std::fs::read_to_string(scene).map_err(|e| Error::Input {
+            let text = crate::run::read_text(scene, "a scene").map_err(|e| Error::Input {
                 file: scene.display().to_string(),
                 field: String::new(),
                 msg: format!("cannot read the scene: {e}"),
@@ -186,7 +186,7 @@ pub fn render_bundle(
             let dir = cache.join("scenes");
             let path = dir.join(format!("swatch-{}.ron", lighting.name()));
             let text = swatch_scene(lighting);
-            if std::fs::read_to_string(&path).ok().as_deref() != Some(text.as_str()) {
+            if crate::run::read_text(&path, "a scene").ok().as_deref() != Some(text.as_str()) {
                 std::fs::create_dir_all(&dir)
                     .and_then(|_| std::fs::write(&path, &text))
                     .map_err(|e| Error::Output {

@@ -431,7 +431,23 @@ pub fn read_precompute(dir: &Path) -> Result<(PrecomputeManifest, Precomputed), 
         ));
     }
     let path = dir.join("precompute.exr");
-    let img = clothc_bundle::exr_io::read_exr(&path)?;
+    clothc_bundle::limits::check_resolution(m.input.resolution).map_err(|e| invalid(&mpath, e))?;
+    clothc_bundle::limits::check_memory(
+        // The decoded file and the lobes built from it.
+        2 * (sides.names().len() * (VISIBILITY_CHANNELS.len() + settings.azimuths) * 4 * n * n)
+            as u64,
+        &format!("reading {n}×{n} visibility"),
+    )
+    .map_err(|e| invalid(&path, e))?;
+    // What the manifest's settings allow the file to declare: its parts, the maps' size or
+    // the tables', and the widest part's channels.
+    let limits = clothc_bundle::limits::ExrLimits {
+        parts: m.parts.len(),
+        width: n.max(settings.ag_phi),
+        height: n.max(settings.ag_theta),
+        channels: VISIBILITY_CHANNELS.len().max(settings.azimuths).max(2),
+    };
+    let img = clothc_bundle::exr_io::read_exr(&path, &limits)?;
     let mut read = Vec::new();
     for side in clothc_bundle::SIDES {
         if !sides.has(side) {

@@ -245,6 +245,24 @@ fn bad_precompute_bundles_say_what_is_wrong() {
     let e = err_text(read_precompute(&foreign));
     assert!(e.contains("truncated or corrupt"), "{e}");
 
+    // A corrupt dataWindow: refused from the header, before any pixel is decoded (the
+    // reader used to allocate what it said and abort).
+    let key = b"dataWindow\0box2i\0";
+    let mut bytes = bytes.clone();
+    let at = bytes
+        .windows(key.len())
+        .position(|w| w == key)
+        .expect("a dataWindow attribute")
+        + key.len()
+        + 12;
+    bytes[at..at + 4].copy_from_slice(&(1i32 << 28).to_le_bytes());
+    std::fs::write(foreign.join("precompute.exr"), &bytes).unwrap();
+    let e = err_text(read_precompute(&foreign));
+    assert!(
+        e.contains("precompute.exr") && e.contains("(its dataWindow), more than the"),
+        "{e}"
+    );
+
     // Nonsensical table sizes in a manifest.
     std::fs::write(
         foreign.join("manifest.ron"),

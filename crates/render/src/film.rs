@@ -204,14 +204,30 @@ pub fn srgb8(c: f32) -> u8 {
 /// variance is `None` without the variance channels.
 #[allow(clippy::type_complexity)]
 pub fn read_exr(path: &Path) -> Result<(u32, u32, Vec<Rgb>, Option<Vec<Rgb>>), String> {
+    use clothc_bundle::limits::{
+        check_exr_headers, check_memory, read_limited, ExrLimits, MAX_IMAGE_FILE_BYTES,
+        MAX_IMAGE_SIDE,
+    };
     use exr::prelude::*;
+    let bytes = read_limited(path, MAX_IMAGE_FILE_BYTES, "an image")?;
+    let side = MAX_IMAGE_SIDE as usize;
+    let decoded = check_exr_headers(
+        &bytes,
+        &ExrLimits {
+            parts: 16,
+            width: side,
+            height: side,
+            channels: 64,
+        },
+    )?;
+    check_memory(2 * decoded, "reading the image")?;
     let img = read()
         .no_deep_data()
         .largest_resolution_level()
         .all_channels()
         .first_valid_layer()
         .all_attributes()
-        .from_file(path)
+        .from_buffered(std::io::Cursor::new(bytes))
         .map_err(|e| e.to_string())?;
     let layer = &img.layer_data;
     let (w, h) = (layer.size.0, layer.size.1);

@@ -25,9 +25,22 @@ fn srgb_to_linear(c: f32) -> f32 {
 }
 
 impl RgbImage {
-    /// Loads PNG/JPEG (sRGB) or EXR/HDR (linear) by extension.
+    /// Loads PNG/JPEG (sRGB) or EXR/HDR (linear) by extension, within the image limits of
+    /// [`clothc_bundle::limits`]: the file's bytes, each side and the decoder's memory,
+    /// checked before the pixels are decoded.
     pub fn load(path: &Path) -> Result<RgbImage, String> {
-        let img = image::open(path).map_err(|e| e.to_string())?;
+        use clothc_bundle::limits::{
+            read_limited, MAX_IMAGE_DECODED_BYTES, MAX_IMAGE_FILE_BYTES, MAX_IMAGE_SIDE,
+        };
+        let format = image::ImageFormat::from_path(path).map_err(|e| e.to_string())?;
+        let bytes = read_limited(path, MAX_IMAGE_FILE_BYTES, "an image")?;
+        let mut reader = image::ImageReader::with_format(std::io::Cursor::new(bytes), format);
+        let mut limits = image::Limits::default();
+        limits.max_image_width = Some(MAX_IMAGE_SIDE);
+        limits.max_image_height = Some(MAX_IMAGE_SIDE);
+        limits.max_alloc = Some(MAX_IMAGE_DECODED_BYTES);
+        reader.limits(limits);
+        let img = reader.decode().map_err(|e| e.to_string())?;
         let linear_input = matches!(
             path.extension()
                 .and_then(|e| e.to_str())

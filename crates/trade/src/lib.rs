@@ -216,7 +216,11 @@ fn scene_file(
     let path = out
         .join("scenes")
         .join(format!("{}-{variant}.ron", lighting.name()));
-    if std::fs::read_to_string(&path).ok().as_deref() != Some(text.as_str()) {
+    if clothc_pipeline::run::read_text(&path, "a scene")
+        .ok()
+        .as_deref()
+        != Some(text.as_str())
+    {
         write_atomic(&path, text.as_bytes())?;
     }
     Ok(path)
@@ -306,7 +310,7 @@ pub fn read_spec(path: &Path) -> Result<TradeSpec, Error> {
 
 /// The spec and its text (which locates later errors).
 fn read_spec_text(path: &Path) -> Result<(TradeSpec, String), Error> {
-    let text = std::fs::read_to_string(path)
+    let text = clothc_pipeline::run::read_text(path, "a trade spec")
         .map_err(|e| Error::Input(format!("{}: cannot read: {e}", path.display())))?;
     Ok((spec::parse(&text, path)?, text))
 }

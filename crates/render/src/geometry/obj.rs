@@ -13,7 +13,16 @@ pub fn load_obj(path: &Path) -> Result<Mesh, String> {
         single_index: true,
         ..Default::default()
     };
-    let (models, _) = tobj::load_obj(path, &opts).map_err(|e| e.to_string())?;
+    // Read within the mesh limit; materials are not used (the scene assigns them).
+    let bytes = clothc_bundle::limits::read_limited(
+        path,
+        clothc_bundle::limits::MAX_MESH_FILE_BYTES,
+        "an OBJ mesh",
+    )?;
+    let (models, _) = tobj::load_obj_buf(&mut std::io::Cursor::new(bytes), &opts, |_| {
+        Err(tobj::LoadError::OpenFileFailed)
+    })
+    .map_err(|e| e.to_string())?;
     let mut out = Mesh::default();
     for m in models {
         let mm = &m.mesh;

@@ -321,9 +321,14 @@ impl Scene {
     /// its `shadowing` is `Some`, the `shadowing` setting). A name that is not a `Cloth`
     /// material of the scene is an error.
     pub fn load_with(path: &Path, sources: &HashMap<String, ClothSource>) -> Result<Scene> {
-        let text = std::fs::read_to_string(path).map_err(|io| Error::ReadScene {
+        let text = clothc_bundle::limits::read_text_limited(
+            path,
+            clothc_bundle::limits::MAX_TEXT_FILE_BYTES,
+            "a scene",
+        )
+        .map_err(|e| Error::ReadScene {
             path: path.to_owned(),
-            io,
+            io: std::io::Error::other(e),
         })?;
         Self::from_str_with(&text, path, sources)
     }

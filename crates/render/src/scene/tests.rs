@@ -332,3 +332,53 @@ fn a_ray_that_enters_the_shell_meets_it_at_most_once() {
     }
     assert!(entered > 1000 && crossed > 500, "{entered} {crossed}");
 }
+
+/// A scene path naming a device that never ends is read up to the scene limit and refused,
+/// naming the file and the limit (docs/robustness.md); an environment map or mesh the same
+/// way (here, files over their size limits would take gigabytes to make, so an image with
+/// an impossible header and a directory stand in).
+#[test]
+fn endless_or_oversized_inputs_are_refused_with_their_limit() {
+    let e = match Scene::load(Path::new("/dev/zero")) {
+        Ok(_) => panic!("/dev/zero loaded as a scene"),
+        Err(e) => e.to_string(),
+    };
+    assert!(
+        e.contains("/dev/zero") && e.contains("larger than the 16 MiB a scene may be"),
+        "{e}"
+    );
+    let dir = tempfile::tempdir().unwrap();
+    // A PNG header claiming 100000 × 100000 pixels: refused by the image limits before
+    // decoding (10¹⁰ texels).
+    let mut png = Vec::new();
+    png.extend_from_slice(b"\x89PNG\r\n\x1a\n");
+    let mut ihdr = b"IHDR".to_vec();
+    ihdr.extend_from_slice(&100_000u32.to_be_bytes());
+    ihdr.extend_from_slice(&100_000u32.to_be_bytes());
+    ihdr.extend_from_slice(&[8, 2, 0, 0, 0]);
+    png.extend_from_slice(&13u32.to_be_bytes());
+    png.extend_from_slice(&ihdr);
+    png.extend_from_slice(&crc32(&ihdr).to_be_bytes());
+    std::fs::write(dir.path().join("huge.png"), &png).unwrap();
+    let e = crate::texture::RgbImage::load(&dir.path().join("huge.png")).unwrap_err();
+    assert!(e.to_lowercase().contains("limit"), "{e}");
+    std::fs::create_dir(dir.path().join("mesh.obj")).unwrap();
+    let e = crate::geometry::obj::load_obj(&dir.path().join("mesh.obj")).unwrap_err();
+    assert!(e.contains("directory"), "{e}");
+}
+
+/// The CRC-32 of PNG chunks (ISO 3309), for the test's hand-made header.
+fn crc32(data: &[u8]) -> u32 {
+    let mut c = 0xffff_ffffu32;
+    for &b in data {
+        c ^= b as u32;
+        for _ in 0..8 {
+            c = if c & 1 != 0 {
+                0xedb8_8320 ^ (c >> 1)
+            } else {
+                c >> 1
+            };
+        }
+    }
+    !c
+}
