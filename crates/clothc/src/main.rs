@@ -42,6 +42,13 @@ enum Command {
 }
 
 fn main() -> ExitCode {
+    // A write past the file-size limit (RLIMIT_FSIZE: a quota, `ulimit -f`) then fails with
+    // EFBIG, which the writers report with the path, instead of killing the process.
+    #[cfg(unix)]
+    // SAFETY: setting a signal's disposition to "ignore" before any thread starts.
+    unsafe {
+        libc::signal(libc::SIGXFSZ, libc::SIG_IGN);
+    }
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Bsdf(a) => cmd::bsdf::run(a),

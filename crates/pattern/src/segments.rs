@@ -88,6 +88,9 @@ pub(crate) const GRID_CELLS_MAX: usize = 1 << 22;
 /// [`MAX_TILE_POINTS`](crate::fabric::MAX_TILE_POINTS) segments of which each covers one cell
 /// (the grid's own cells at their coarsest), this always fits.
 pub(crate) const GRID_ENTRIES_MAX: u64 = 1 << 26;
+/// And at most this many entries per segment (beyond 2²⁰ in all); a woven tile's segments
+/// cover a few cells each.
+pub(crate) const GRID_ENTRIES_PER_SEGMENT: u64 = 32;
 
 /// Lateral coordinate `x ∈ [-1, 1]`, parameter `t`, envelope `e = √(1 − r²)` and centre height
 /// of the closest point of segment `s` to `q`, whose distance along the segment from its start
@@ -248,8 +251,11 @@ pub(crate) fn build_grid(tile: DVec2, segs: &[Segment], caps: &[f64]) -> Grid {
             .map(|&(i0, i1, j0, j1)| (i1 - i0 + 1).max(0) as u64 * (j1 - j0 + 1).max(0) as u64)
             .sum()
     };
+    // Also in proportion to the segments: a grid of many more entries than that costs more
+    // to build than it saves (a tiny tile of wide yarns at a low resolution).
+    let limit = GRID_ENTRIES_MAX.min(GRID_ENTRIES_PER_SEGMENT * segs.len() as u64 + (1 << 20));
     let mut ranges = ranges_for(nx, ny);
-    while entries(&ranges) > GRID_ENTRIES_MAX && nx * ny > 1 {
+    while entries(&ranges) > limit && nx * ny > 1 {
         nx = nx.div_ceil(2);
         ny = ny.div_ceil(2);
         ranges = ranges_for(nx, ny);
