@@ -249,8 +249,9 @@ fn a_full_disk_is_an_error_naming_the_file_and_leaves_no_entry() {
     }
 }
 
-/// A read-only output directory: a clear error naming it, exit 1. (As root, permissions do
-/// not stop writes, so the test skips there and says so.)
+/// A read-only output directory: a clear error naming it, exit 1, nothing written. Root is
+/// not stopped by permissions, so as root the run is made as `nobody` (setpriv); where
+/// neither works the test skips and says so.
 #[test]
 fn a_read_only_output_directory_is_an_error_naming_it() {
     use std::os::unix::fs::PermissionsExt;
@@ -259,20 +260,46 @@ fn a_read_only_output_directory_is_an_error_naming_it() {
     setup(d);
     let ro = d.join("ro");
     std::fs::create_dir(&ro).unwrap();
-    std::fs::set_permissions(&ro, std::fs::Permissions::from_mode(0o555)).unwrap();
-    if std::fs::write(ro.join("probe"), b"x").is_ok() {
-        println!("skipped: this user writes into a read-only directory (root)");
-        return;
-    }
     std::fs::write(
         d.join("p.ron"),
         PIPELINE.replace("cache: \"cache\"", "cache: \"ro/cache\""),
     )
     .unwrap();
-    let (ok, out) = output(spawn(d));
-    assert!(!ok, "{out}");
-    assert!(
-        out.contains("ro/cache") && out.contains("ermission denied"),
-        "{out}"
-    );
+    let mode = |p: &Path, m: u32| std::fs::set_permissions(p, std::fs::Permissions::from_mode(m));
+    mode(&ro, 0o555).unwrap();
+    let exe = env!("CARGO_BIN_EXE_clothc");
+    let mut cmd = if std::fs::write(ro.join("probe"), b"x").is_err() {
+        Command::new(exe)
+    } else {
+        // Root: run as nobody, in a directory nobody may enter and write (but not `ro`).
+        let _ = std::fs::remove_file(ro.join("probe"));
+        let nobody = Command::new("setpriv")
+            .args(["--reuid=65534", "--regid=65534", "--clear-groups", "true"])
+            .status();
+        if !nobody.is_ok_and(|s| s.success()) {
+            println!("skipped: running as root, and setpriv cannot drop to nobody here");
+            return;
+        }
+        mode(d, 0o777).unwrap();
+        for f in ["twill.ron", "scene.ron", "p.ron"] {
+            mode(&d.join(f), 0o644).unwrap();
+        }
+        // The executable's directories must be reachable by nobody too.
+        let mut c = Command::new("setpriv");
+        c.args(["--reuid=65534", "--regid=65534", "--clear-groups", exe]);
+        c
+    };
+    let o = cmd
+        .args(["run", "p.ron", "--threads", "2"])
+        .current_dir(d)
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&o.stderr).to_string();
+    if err.contains("Permission denied") && err.contains("clothc") && !err.contains("ro/") {
+        println!("skipped: nobody cannot run the test's clothc binary here:\n{err}");
+        return;
+    }
+    assert_eq!(o.status.code(), Some(1), "{err}");
+    assert!(err.contains("ro/cache") && err.contains("ermission denied"), "{err}");
+    assert_eq!(std::fs::read_dir(&ro).unwrap().count(), 0, "something was written");
 }
