@@ -88,9 +88,9 @@ pub(crate) const GRID_CELLS_MAX: usize = 1 << 22;
 /// [`MAX_TILE_POINTS`](crate::fabric::MAX_TILE_POINTS) segments of which each covers one cell
 /// (the grid's own cells at their coarsest), this always fits.
 pub(crate) const GRID_ENTRIES_MAX: u64 = 1 << 26;
-/// And at most this many entries per segment (beyond 2²⁰ in all); a woven tile's segments
-/// cover a few cells each.
-pub(crate) const GRID_ENTRIES_PER_SEGMENT: u64 = 32;
+/// And at most this many entries per segment (beyond 2²⁰ in all): every woven pattern and
+/// real draft here has 51, the knits fewer, so only tiles of very unequal yarns coarsen.
+pub(crate) const GRID_ENTRIES_PER_SEGMENT: u64 = 128;
 
 /// Lateral coordinate `x ∈ [-1, 1]`, parameter `t`, envelope `e = √(1 − r²)` and centre height
 /// of the closest point of segment `s` to `q`, whose distance along the segment from its start
