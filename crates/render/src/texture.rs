@@ -34,6 +34,27 @@ impl RgbImage {
         };
         let format = image::ImageFormat::from_path(path).map_err(|e| e.to_string())?;
         let bytes = read_limited(path, MAX_IMAGE_FILE_BYTES, "an image")?;
+        // The image crate's EXR decoder allocates what the header says before its limits
+        // apply (a fuzzed header asked for 473 GB): check the headers first.
+        if format == image::ImageFormat::OpenExr {
+            let side = MAX_IMAGE_SIDE as usize;
+            let decoded = clothc_bundle::limits::check_exr_headers(
+                &bytes,
+                &clothc_bundle::limits::ExrLimits {
+                    parts: 16,
+                    width: side,
+                    height: side,
+                    channels: 64,
+                },
+            )?;
+            if decoded > MAX_IMAGE_DECODED_BYTES {
+                return Err(format!(
+                    "the image would decode to {decoded} bytes, more than the {} an image may take",
+                    clothc_bundle::limits::human_bytes(MAX_IMAGE_DECODED_BYTES)
+                ));
+            }
+            clothc_bundle::limits::check_memory(2 * decoded, "decoding the image")?;
+        }
         let mut reader = image::ImageReader::with_format(std::io::Cursor::new(bytes), format);
         let mut limits = image::Limits::default();
         limits.max_image_width = Some(MAX_IMAGE_SIDE);
