@@ -3,9 +3,10 @@
 //! left behind, so no temporary leftover is ever taken for a result. And Ctrl-C (SIGINT)
 //! during the render writes the documented partial image (docs/robustness.md).
 //!
-//! The kill moments are spread evenly over each stage's time in a clean run (compile,
-//! precompute, render), `CLOTHC_KILL_TRIALS` per stage (default 8, CI's reduced size; the
-//! figures in docs/robustness.md are from 20).
+//! The kill moments are spread evenly over each stage's window in a clean run (compile,
+//! precompute, render: from one cache entry's appearance to the next, watched in the clean
+//! run), `CLOTHC_KILL_TRIALS` per stage (default 8, CI's reduced size; the figures in
+//! docs/robustness.md are from 20).
 
 use std::path::Path;
 use std::process::{Child, Command, Stdio};
@@ -100,23 +101,32 @@ fn reached(dir: &Path) -> usize {
 
 #[test]
 fn killed_at_any_moment_then_rerun_gives_the_clean_bytes() {
+    // A clean run, watched: when its compile and precompute entries appear.
     let clean = tempfile::tempdir().unwrap();
     setup(clean.path());
     let t0 = Instant::now();
-    let (ok, out) = output(spawn(clean.path()));
+    let mut c = spawn(clean.path());
+    let mut done = [None::<f64>; 2];
+    while c.try_wait().unwrap().is_none() {
+        let r = reached(clean.path());
+        for (k, d) in done.iter_mut().enumerate() {
+            if r > k && d.is_none() {
+                *d = Some(t0.elapsed().as_secs_f64());
+            }
+        }
+        std::thread::sleep(Duration::from_millis(2));
+    }
     let total = t0.elapsed().as_secs_f64();
+    let (ok, out) = output(c);
     assert!(ok, "{out}");
     let want = std::fs::read(clean.path().join("out/image.exr")).unwrap();
-    let s = stage_seconds(&out);
-    // The process's own start-up and loading, before and between stages, is spread over
-    // the stages in proportion.
-    let work: f64 = s.iter().sum();
-    let scale = total / work.max(1e-6);
-    let windows = [
-        (0.0, s[0] * scale),
-        (s[0] * scale, (s[0] + s[1] + s[2]) * scale),
-        ((s[0] + s[1] + s[2]) * scale, total),
-    ];
+    let (tc, tp) = (
+        done[0].expect("the compile entry appeared"),
+        done[1].expect("the precompute entry appeared"),
+    );
+    // Each stage's window: from the previous entry's appearance to its own (the render's
+    // to the end); the start-up belongs to the compile's.
+    let windows = [(0.0, tc), (tc, tp), (tp, total)];
     let n = trials();
     let mut hits = [0usize; 3];
     for (stage, &(a, b)) in windows.iter().enumerate() {
@@ -300,6 +310,13 @@ fn a_read_only_output_directory_is_an_error_naming_it() {
         return;
     }
     assert_eq!(o.status.code(), Some(1), "{err}");
-    assert!(err.contains("ro/cache") && err.contains("ermission denied"), "{err}");
-    assert_eq!(std::fs::read_dir(&ro).unwrap().count(), 0, "something was written");
+    assert!(
+        err.contains("ro/cache") && err.contains("ermission denied"),
+        "{err}"
+    );
+    assert_eq!(
+        std::fs::read_dir(&ro).unwrap().count(),
+        0,
+        "something was written"
+    );
 }

@@ -168,6 +168,18 @@ pub fn check_exr_headers(bytes: &[u8], limits: &ExrLimits) -> Result<u64, String
                 limits.channels
             ));
         }
+        // A tile far larger than the image (a fuzzed header had 16 M × 64) makes the decoder
+        // work through a block of that size. Tiles up to 1024 a side are always fine (a small
+        // image is often written with 64 × 64 tiles); beyond that, no larger than the image.
+        if let exr::meta::BlockDescription::Tiles(t) = &h.blocks {
+            let (tw, th) = (t.tile_size.0, t.tile_size.1);
+            let fits = |tile: usize, side: usize| tile <= side.max(1).next_power_of_two().max(1024);
+            if !fits(tw, w) || !fits(th, hh) {
+                return Err(format!(
+                    "{name} declares {tw}×{th} pixel tiles, larger than its {w}×{hh} pixels"
+                ));
+            }
+        }
         decoded += (w * hh * h.channels.list.len() * 4) as u64;
     }
     Ok(decoded)
