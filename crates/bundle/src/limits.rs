@@ -131,6 +131,19 @@ pub struct ExrLimits {
     pub channels: usize,
 }
 
+impl ExrLimits {
+    /// What an image read as a texture, an environment map or a render read back may declare:
+    /// 16 parts, [`MAX_IMAGE_SIDE`] a side, 64 channels.
+    pub fn image() -> ExrLimits {
+        ExrLimits {
+            parts: 16,
+            width: MAX_IMAGE_SIDE as usize,
+            height: MAX_IMAGE_SIDE as usize,
+            channels: 64,
+        }
+    }
+}
+
 /// Checks every header of the OpenEXR file in `bytes` against `limits`, reading only the
 /// headers; returns the bytes its pixels decode to (32-bit samples). The message names the
 /// part and what it declares.

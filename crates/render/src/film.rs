@@ -206,20 +206,10 @@ pub fn srgb8(c: f32) -> u8 {
 pub fn read_exr(path: &Path) -> Result<(u32, u32, Vec<Rgb>, Option<Vec<Rgb>>), String> {
     use clothc_bundle::limits::{
         check_exr_headers, check_memory, read_limited, ExrLimits, MAX_IMAGE_FILE_BYTES,
-        MAX_IMAGE_SIDE,
     };
     use exr::prelude::*;
     let bytes = read_limited(path, MAX_IMAGE_FILE_BYTES, "an image")?;
-    let side = MAX_IMAGE_SIDE as usize;
-    let decoded = check_exr_headers(
-        &bytes,
-        &ExrLimits {
-            parts: 16,
-            width: side,
-            height: side,
-            channels: 64,
-        },
-    )?;
+    let decoded = check_exr_headers(&bytes, &ExrLimits::image())?;
     check_memory(2 * decoded, "reading the image")?;
     let img = read()
         .no_deep_data()

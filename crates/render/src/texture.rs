@@ -30,30 +30,22 @@ impl RgbImage {
     /// checked before the pixels are decoded.
     pub fn load(path: &Path) -> Result<RgbImage, String> {
         use clothc_bundle::limits::{
-            read_limited, MAX_IMAGE_DECODED_BYTES, MAX_IMAGE_FILE_BYTES, MAX_IMAGE_SIDE,
+            check_exr_headers, check_memory, human_bytes, read_limited, ExrLimits,
+            MAX_IMAGE_DECODED_BYTES, MAX_IMAGE_FILE_BYTES, MAX_IMAGE_SIDE,
         };
         let format = image::ImageFormat::from_path(path).map_err(|e| e.to_string())?;
         let bytes = read_limited(path, MAX_IMAGE_FILE_BYTES, "an image")?;
         // The image crate's EXR decoder allocates what the header says before its limits
         // apply (a fuzzed header asked for 473 GB): check the headers first.
         if format == image::ImageFormat::OpenExr {
-            let side = MAX_IMAGE_SIDE as usize;
-            let decoded = clothc_bundle::limits::check_exr_headers(
-                &bytes,
-                &clothc_bundle::limits::ExrLimits {
-                    parts: 16,
-                    width: side,
-                    height: side,
-                    channels: 64,
-                },
-            )?;
+            let decoded = check_exr_headers(&bytes, &ExrLimits::image())?;
             if decoded > MAX_IMAGE_DECODED_BYTES {
                 return Err(format!(
                     "the image would decode to {decoded} bytes, more than the {} an image may take",
-                    clothc_bundle::limits::human_bytes(MAX_IMAGE_DECODED_BYTES)
+                    human_bytes(MAX_IMAGE_DECODED_BYTES)
                 ));
             }
-            clothc_bundle::limits::check_memory(2 * decoded, "decoding the image")?;
+            check_memory(2 * decoded, "decoding the image")?;
         }
         let mut reader = image::ImageReader::with_format(std::io::Cursor::new(bytes), format);
         let mut limits = image::Limits::default();
