@@ -134,9 +134,9 @@ pub fn map_parts() -> Vec<PartRecord> {
 
 /// Writes a directory atomically: `fill` writes into a fresh temporary sibling of `dest`,
 /// which then replaces `dest` (an existing `dest` is moved aside first and removed after).
-/// An existing `dest` with the same manifest is kept as it is, so two processes writing the
-/// same bundle at once (two runs on one cache) both succeed and leave one bundle, and a
-/// reader of the first never finds it missing.
+/// An existing `dest` that holds exactly the same bytes is kept as it is, so two processes
+/// writing the same bundle at once (two runs on one cache; the stages are deterministic)
+/// both succeed and leave one bundle, and a reader of the first never finds it missing.
 pub fn write_dir_atomically(
     dest: &Path,
     fill: impl FnOnce(&Path) -> Result<(), BundleError>,
@@ -172,9 +172,9 @@ pub fn write_dir_atomically(
         return Err(e);
     }
     // Another process (a second run on the same cache) may have written the same bundle
-    // meanwhile: the stages are pure, so the same manifest means the same bundle, and the
-    // one in place stays (no moment without it for a reader of that process).
-    if same_manifest(&tmp, dest) {
+    // meanwhile: when the one in place holds exactly these bytes it stays (no moment without
+    // it for a reader of that process).
+    if same_contents(&tmp, dest) {
         let _ = fs::remove_dir_all(&tmp);
         return Ok(());
     }
@@ -185,8 +185,8 @@ pub fn write_dir_atomically(
     }
     if let Err(e) = fs::rename(&tmp, dest) {
         // Renaming onto a directory that appeared since (a concurrent writer won the race)
-        // fails; with the same manifest that is the bundle this write would have made.
-        let won_by_other = !had_old && same_manifest(&tmp, dest);
+        // fails; holding the same bytes, it is the bundle this write would have made.
+        let won_by_other = !had_old && same_contents(&tmp, dest);
         if had_old {
             let _ = fs::rename(&old, dest);
         }
@@ -202,14 +202,27 @@ pub fn write_dir_atomically(
     Ok(())
 }
 
-/// Whether the bundles at `a` and `b` have byte-identical manifests (the manifest holds the
-/// content hash of the inputs and settings, and no timings).
-fn same_manifest(a: &Path, b: &Path) -> bool {
-    match (
-        fs::read(a.join("manifest.ron")),
-        fs::read(b.join("manifest.ron")),
-    ) {
+/// Whether the directories `a` and `b` hold the same files with the same bytes (the
+/// manifests first: they differ whenever the inputs do, so most mismatches cost one small
+/// read).
+fn same_contents(a: &Path, b: &Path) -> bool {
+    let names = |d: &Path| -> Option<Vec<std::ffi::OsString>> {
+        let mut v: Vec<_> = fs::read_dir(d)
+            .ok()?
+            .map(|e| e.map(|e| e.file_name()))
+            .collect::<Result<_, _>>()
+            .ok()?;
+        v.sort();
+        Some(v)
+    };
+    let same_file = |n: &std::ffi::OsStr| match (fs::read(a.join(n)), fs::read(b.join(n))) {
         (Ok(x), Ok(y)) => x == y,
+        _ => false,
+    };
+    match (names(a), names(b)) {
+        (Some(x), Some(y)) if x == y => {
+            same_file("manifest.ron".as_ref()) && x.iter().all(|n| same_file(n))
+        }
         _ => false,
     }
 }

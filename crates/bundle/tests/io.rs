@@ -382,18 +382,29 @@ fn a_corrupt_data_window_is_refused_before_any_pixel_is_read() {
     );
 }
 
-/// Writing a bundle whose manifest is the one already in place (a second run on the same
-/// cache writing the same entry) keeps the one in place, untouched: a reader of it never
-/// finds it missing. A different manifest replaces it.
+/// Writing the bundle already in place, byte for byte (a second run on the same cache writing
+/// the same entry), keeps the one in place, untouched: a reader of it never finds it
+/// missing. Different maps under the same manifest, or a different manifest, replace it.
 #[test]
 fn the_same_bundle_written_again_keeps_the_one_in_place() {
     let t = tempfile::tempdir().unwrap();
     let d = t.path().join("d.bundle");
     write(&d, 4);
-    // A marker that a replacement would remove.
-    fs::write(d.join("marker"), "first").unwrap();
+    // The directory's identity: a replacement is a new directory.
+    use std::os::unix::fs::MetadataExt;
+    let ino = |p: &Path| fs::metadata(p).unwrap().ino();
+    let first = ino(&d);
     write(&d, 4);
-    assert_eq!(fs::read_to_string(d.join("marker")).unwrap(), "first");
+    assert_eq!(
+        ino(&d),
+        first,
+        "the same bytes must keep the bundle in place"
+    );
+    let mut other = maps(4);
+    other.front.height[3] = 0.25;
+    write_map_bundle(&d, &manifest(4), &other).unwrap();
+    assert_ne!(ino(&d), first, "different maps must replace it");
+    assert_eq!(read_map_bundle(&d).unwrap().1.front.height[3], 0.25);
     write(&d, 8);
     assert!(
         !d.join("marker").exists(),
