@@ -162,6 +162,11 @@ fn stage(dir: &Path, name: &str, data: &[u8], companions: &[(&str, &str)]) -> Pa
     p
 }
 
+/// Accepted, or refused with a message ([`rejected`]).
+fn verdict<T, E: std::fmt::Display>(r: Result<T, E>) -> bool {
+    r.map(|_| true).unwrap_or_else(|e| rejected(e.to_string()))
+}
+
 /// Checks that a rejection says something.
 fn rejected(msg: String) -> bool {
     assert!(!msg.trim().is_empty(), "an error with no message");
@@ -211,10 +216,10 @@ pub fn run(target: Target, data: &[u8]) -> Option<bool> {
         }
         Target::PipelineRon => {
             let text = std::str::from_utf8(data).ok()?;
-            match clothc_pipeline::spec::parse(text, &dir.join("pipeline.ron")) {
-                Ok(_) => true,
-                Err(e) => rejected(e.to_string()),
-            }
+            verdict(clothc_pipeline::spec::parse(
+                text,
+                &dir.join("pipeline.ron"),
+            ))
         }
         Target::Manifest => {
             let b = dir.join("f.bundle");
@@ -224,10 +229,7 @@ pub fn run(target: Target, data: &[u8]) -> Option<bool> {
                 data,
                 &[("tests/golden/compile/plain.bundle/maps.exr", "maps.exr")],
             );
-            match clothc_bundle::read_map_bundle(&b) {
-                Ok(_) => true,
-                Err(e) => rejected(e.to_string()),
-            }
+            verdict(clothc_bundle::read_map_bundle(&b))
         }
         Target::MapsExr => {
             let b = dir.join("f.bundle");
@@ -240,10 +242,7 @@ pub fn run(target: Target, data: &[u8]) -> Option<bool> {
                     "manifest.ron",
                 )],
             );
-            match clothc_bundle::read_map_bundle(&b) {
-                Ok(_) => true,
-                Err(e) => rejected(e.to_string()),
-            }
+            verdict(clothc_bundle::read_map_bundle(&b))
         }
         Target::PrecomputeExr => {
             let b = dir.join("f.pre");
@@ -256,24 +255,15 @@ pub fn run(target: Target, data: &[u8]) -> Option<bool> {
                     "manifest.ron",
                 )],
             );
-            match clothc_precompute::bundle::read_precompute(&b) {
-                Ok(_) => true,
-                Err(e) => rejected(e.to_string()),
-            }
+            verdict(clothc_precompute::bundle::read_precompute(&b))
         }
         Target::Obj => {
             let p = stage(&dir, "mesh.obj", data, &[]);
-            match clothc_render::geometry::obj::load_obj(&p) {
-                Ok(_) => true,
-                Err(e) => rejected(e),
-            }
+            verdict(clothc_render::geometry::obj::load_obj(&p))
         }
         Target::EnvMapExr => {
             let p = stage(&dir, "env.exr", data, &[]);
-            match clothc_render::texture::RgbImage::load(&p) {
-                Ok(_) => true,
-                Err(e) => rejected(e),
-            }
+            verdict(clothc_render::texture::RgbImage::load(&p))
         }
     })
 }

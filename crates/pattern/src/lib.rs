@@ -204,30 +204,13 @@ fn crop_draft(
 pub const MAX_PATTERN_FILE_BYTES: u64 = 64 << 20;
 
 fn read_bytes(path: &Path, name: &str) -> Result<Vec<u8>, PatternError> {
-    use std::io::Read;
-    let fail = |why: String| {
-        PatternError::one(Diagnostic::new(
-            name,
-            format!("cannot read the file: {why}"),
-        ))
-    };
-    let file = std::fs::File::open(path).map_err(|e| {
-        fail(match e.kind() {
-            std::io::ErrorKind::NotFound => "no such file".to_string(),
-            _ => e.to_string(),
+    clothc_bundle::limits::read_limited(path, MAX_PATTERN_FILE_BYTES, "a pattern or WIF draft")
+        .map_err(|why| {
+            PatternError::one(Diagnostic::new(
+                name,
+                format!("cannot read the file: {why}"),
+            ))
         })
-    })?;
-    let mut bytes = Vec::new();
-    file.take(MAX_PATTERN_FILE_BYTES + 1)
-        .read_to_end(&mut bytes)
-        .map_err(|e| fail(e.to_string()))?;
-    if bytes.len() as u64 > MAX_PATTERN_FILE_BYTES {
-        return Err(fail(format!(
-            "it is larger than the {} MiB a pattern or WIF draft may be",
-            MAX_PATTERN_FILE_BYTES >> 20
-        )));
-    }
-    Ok(bytes)
 }
 
 impl Loaded {
