@@ -28,6 +28,8 @@ enum Command {
     Figure(cmd::figure::Args),
     /// Print a bundle's manifest and per-part statistics.
     Inspect(cmd::inspect::Args),
+    /// Merge render pieces (`render --samples/--tile`, `run --piece`) into the image, bit for bit.
+    Merge(cmd::merge::Args),
     /// Precompute visibility (ASG) and A_G tables for a compiled bundle.
     Precompute(cmd::precompute::Args),
     /// Draw a labelled contact sheet of every map in a bundle.
@@ -55,6 +57,7 @@ fn main() -> ExitCode {
         Command::Compile(a) => cmd::compile::run(a),
         Command::Figure(a) => cmd::figure::run(a),
         Command::Inspect(a) => cmd::inspect::run(a),
+        Command::Merge(a) => cmd::merge::run(a),
         Command::Precompute(a) => cmd::precompute::run(a),
         Command::Preview(a) => cmd::preview::run(a),
         Command::Render(a) => cmd::render::run(a),

@@ -7,7 +7,8 @@
 //! coordinate is `p = (ψ − φ(s)) N / 2π`, `φ(s) = ply_rate · s` with the sign of the twist
 //! direction. Ply `k = ⌊p⌋ mod N` bulges as a round tube: the radius is scaled by
 //! `1 − g (1 − √(1 − (2q − 1)²))`, `q = frac(p)`, `g = ½ sin(π/N) / (1 + sin(π/N))`, so adjacent
-//! plies meet in grooves. One ply (`N = 1`) is the plain tube. This keeps every point inside the
+//! plies meet in grooves; `g` is capped where the ply would be deeper than round, at a ply
+//! twist near 90° (see `ply_groove`). One ply (`N = 1`) is the plain tube. This keeps every point inside the
 //! yarn's outline covered (a dense weave has no holes) while each ply reads as its own tube.
 //!
 //! Heights are evaluated on vertical slices: at a point `(x, y)` the closest point of each
@@ -52,7 +53,8 @@ struct YarnConst {
     plies: u32,
     /// Signed ply phase rate (radians per mm).
     rate: f64,
-    /// Groove depth of the ply bulge.
+    /// Groove depth of the ply bulge (a fraction of the radius), at most round
+    /// ([`ply_groove`]).
     groove: f64,
     /// cos and sin of the fiber angle about the normal.
     cos_g: f64,
@@ -69,11 +71,10 @@ impl YarnConst {
         let gamma = -(sgn(y.plies.direction) * y.effective_ply_twist
             + sgn(y.plies.fiber_direction) * y.plies.fiber_twist);
         let n = y.plies.count as f64;
-        let sn = (PI / n).sin();
         YarnConst {
             plies: y.plies.count as u32,
             rate: sgn(y.plies.direction) * y.ply_rate,
-            groove: 0.5 * sn / (1.0 + sn),
+            groove: ply_groove(y),
             cos_g: gamma.cos(),
             sin_g: gamma.sin(),
             length: y.length(),
@@ -479,6 +480,43 @@ fn ply_profile(y: &YarnConst, acos_x: f64, phase: f64, sign: f64) -> (f64, u32, 
     (r, k, dr_dq)
 }
 
+/// Groove depth `g` of a yarn's ply bulge, as a fraction of its radius: where `N` round plies
+/// around the axis meet, `½ sin(π/N) / (1 + sin(π/N))`, but never deeper than round.
+///
+/// Across a ply, the bulge `1 − g (1 − √(1 − u²))` is an elliptic arc of half width `λ / 2`
+/// (half the crest spacing, [`ply_wavelength`]) and depth `g b` on the crown (`b`: the half
+/// thickness), a round tube when `g b = λ / 2`. At a fixed yarn width `λ` shrinks as `cos α`, so
+/// with a fixed `g` a twist near 90° turns each ply into a fin `1 / cos α` times steeper (at
+/// 89.9° on a 2-ply yarn of 0.4 × 0.3 mm: 34 times deeper than wide, crests 1.1 µm apart).
+/// Such fins are far below any texel, and their point-sampled normals lie almost in the macro
+/// plane while the heights keep only their mean: the maps no longer describe one surface
+/// (`A / cos θ` of the precompute up to 7.7 on 64² maps, where a height field with its own
+/// normals gives 1). So `g ≤ λ / (2b)`; where that bound is below the model's `g` the plies are
+/// round tubes, thinner as the twist grows, and as `α → 90°`, `λ → 0` and `g → 0`: the smooth
+/// tube of the yarn. The bound is inactive for every pattern of the library (twists up to 30°);
+/// for the yarn of the extremes suite's `twist-max` (2 plies, 0.4 × 0.3 mm) it starts at 83°.
+fn ply_groove(y: &YarnCurve) -> f64 {
+    let n = y.plies.count.max(1) as f64;
+    let sn = (PI / n).sin();
+    let g = 0.5 * sn / (1.0 + sn);
+    if y.plies.count > 1 && y.half_thickness > 0.0 {
+        g.min(ply_wavelength(y) / (2.0 * y.half_thickness))
+    } else {
+        g
+    }
+}
+
+/// The distance between neighbouring ply crests on the crown of a yarn (mm), measured across
+/// the plies: `(2π a / N) cos α` for `N` plies at the realised twist `α` on a yarn of half
+/// width `a`, written with `tan α = a · ply_rate` as `(2π a / N) / √(1 + (a · ply_rate)²)`, which
+/// stays positive and finite as `α → 90°` (then `≈ 2π / (N · ply_rate)`, the ply pitch along
+/// the yarn).
+fn ply_wavelength(y: &YarnCurve) -> f64 {
+    let a = y.half_width;
+    let t = a * y.ply_rate;
+    TAU * a / (y.plies.count.max(1) as f64) / (1.0 + t * t).sqrt()
+}
+
 /// Fiber direction on the visible surface: the yarn axis projected into the tangent plane,
 /// turned about the normal by `γ = −(s_p α + s_f β)` (signs +1 for Z, −1 for S). On the front
 /// this makes a Z-twisted warp's strands run up to the right (`/`), and mirrored on the back.
@@ -486,4 +524,89 @@ fn fiber_tangent(y: &YarnConst, axis: DVec3, n: DVec3) -> DVec3 {
     let a = orthogonalise(axis, n);
     let t = a * y.cos_g + n.cross(a) * y.sin_g;
     orthogonalise(t, n)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The 2-ply plain weave of the extremes suite's `twist-max`, at ply and fibre twist `twist`.
+    fn plain(twist: f32) -> Fabric {
+        let yarn = format!(
+            "(spacing: PerCm(20.0), width: 0.4, thickness: 0.3, plies: 2, ply_twist: {twist}, fiber_twist: {twist})"
+        );
+        let text = format!("Woven(weave: Plain, warp: {yarn}, weft: {yarn})");
+        crate::load_str(&text, "test.ron", std::path::Path::new("."))
+            .expect("parses")
+            .lower()
+            .expect("lowers")
+    }
+
+    #[test]
+    fn ply_bulge_is_never_deeper_than_round() {
+        let model = 0.25; // ½ sin(π/2) / (1 + sin(π/2)) for 2 plies
+        for twist in [0.0, 20.0, 60.0, 83.0, 84.0, 89.0, 89.9, 89.999] {
+            for y in &plain(twist).yarns {
+                let (g, l) = (ply_groove(y), ply_wavelength(y));
+                assert!(g.is_finite() && g > 0.0 && l.is_finite() && l > 0.0);
+                assert!(
+                    g * y.half_thickness <= 0.5 * l * (1.0 + 1e-12),
+                    "twist {twist}: groove {g} × b {} is deeper than round (crest spacing {l} mm)",
+                    y.half_thickness
+                );
+                if twist <= 83.0 {
+                    assert_eq!(g, model, "twist {twist}: the model's groove is kept");
+                }
+            }
+        }
+    }
+
+    /// Mean of `1 / (ns·np)` (the projected-area weight of `A`) over the yarn texels of both
+    /// sides, and the mean agreement `n · n_h` of the normal map with the normal of the height
+    /// map's central differences.
+    fn normal_stats(m: &Maps) -> (f64, f64) {
+        let n = m.resolution as usize;
+        let (px, py) = (m.tile_mm[0] / n as f32, m.tile_mm[1] / n as f32);
+        let (mut inv, mut agree, mut count) = (0.0, 0.0, 0usize);
+        for (s, sign) in [(&m.front, 1.0f32), (&m.back, -1.0)] {
+            let h = |i: usize, j: usize| sign * s.height[(j % n) * n + i % n];
+            for j in 0..n {
+                for i in 0..n {
+                    let k = j * n + i;
+                    if s.id[k] == 0 {
+                        continue;
+                    }
+                    let nrm = s.normal[k];
+                    inv += 1.0 / (nrm[2] * sign).max(1e-3) as f64;
+                    let gx = (h(i + 1, j) - h(i + n - 1, j)) / (2.0 * px);
+                    let gy = -(h(i, j + 1) - h(i, j + n - 1)) / (2.0 * py);
+                    let l = (gx * gx + gy * gy + 1.0).sqrt();
+                    let d = (-gx * nrm[0] - gy * nrm[1] + sign * nrm[2]) / l;
+                    agree += d as f64;
+                    count += 1;
+                }
+            }
+        }
+        (inv / count as f64, agree / count as f64)
+    }
+
+    #[test]
+    fn a_ply_twist_near_90_keeps_normals_and_heights_one_surface() {
+        let settings = RasterSettings {
+            resolution: 64,
+            supersampling: 4,
+        };
+        let (inv0, agree0) = normal_stats(&rasterise(&plain(0.0), settings, &|_| {}));
+        let (inv, agree) = normal_stats(&rasterise(&plain(89.9), settings, &|_| {}));
+        // Before the groove was capped: mean 1 / (ns·np) 17 against 1.7 untwisted, agreement
+        // with the heights 0.51 against 0.98.
+        assert!(
+            inv < 1.25 * inv0,
+            "mean 1 / (ns·np) {inv} at 89.9° twist, {inv0} untwisted"
+        );
+        assert!(
+            agree > agree0 - 0.1,
+            "normals agree with the heights' to {agree} at 89.9° twist, {agree0} untwisted"
+        );
+    }
 }

@@ -43,23 +43,7 @@ pub(crate) fn render_key(
             parts.extend(models.iter().map(|m| m.as_bytes().to_vec()));
         }
     }
-    // Every file the scene text names (meshes, textures, environment maps), and the manifest
-    // (which holds the content hash) of every bundle it names directly.
-    let dir = scene_path.parent().unwrap_or(Path::new("."));
-    for lit in scene_text.split('"').skip(1).step_by(2) {
-        let p = dir.join(lit);
-        if p.is_file() {
-            if let Ok(b) = std::fs::read(&p) {
-                parts.push(lit.as_bytes().to_vec());
-                parts.push(b);
-            }
-        } else if p.join("manifest.ron").is_file() {
-            if let Ok(b) = std::fs::read(p.join("manifest.ron")) {
-                parts.push(lit.as_bytes().to_vec());
-                parts.push(b);
-            }
-        }
-    }
+    parts.extend(clothc_render::scene::named_inputs(scene_path, scene_text));
     let refs: Vec<&[u8]> = parts.iter().map(|p| p.as_slice()).collect();
     clothc_bundle::input_hash(&refs)
 }

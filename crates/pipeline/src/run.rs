@@ -517,6 +517,8 @@ pub fn run_spec(
         threads: opts.threads,
         progress: opts.verbose,
         cancel: opts.cancel.clone(),
+        samples: None,
+        window: None,
     };
     let mut levels_needed = BTreeMap::new();
     if with_clothc && fabrics.iter().any(|f| f.shadowing) {

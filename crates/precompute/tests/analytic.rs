@@ -1,6 +1,6 @@
 //! Cases with known answers: flat maps, a periodic V-groove and step edge (horizon in closed
-//! form), periodicity, a dense compiled weave (`A / cos θ` band), spiky maps (finiteness) and
-//! determinism across thread counts.
+//! form), periodicity, a dense compiled weave and one at the maximum ply twist (`A / cos θ`
+//! band), spiky maps (finiteness) and determinism across thread counts.
 
 mod common;
 
@@ -251,6 +251,35 @@ fn dense_weave_projected_area_band_and_fit_error() {
             p.fit.mean < 0.07 && p.fit.max < 0.15,
             "{name}: fit error {:?}",
             p.fit
+        );
+    }
+}
+
+/// A ply twist at its maximum (the extremes suite's `twist-max`: 89.9°, 2 plies on 0.4 × 0.3 mm
+/// yarns, crests 1.1 µm apart) keeps the projected-area identity as well as no twist does: the
+/// compiled normals describe the surface the heights do (crates/pattern's `ply_groove`). Before
+/// the ply bulge was capped at round, `A / cos θ` reached 7.7 here.
+#[test]
+fn extreme_ply_twist_keeps_the_projected_area_band() {
+    let yarn = "(spacing: PerCm(20.0), width: 0.4, thickness: 0.3, plies: 2, ply_twist: 89.9, fiber_twist: 89.9)";
+    let maps = compiled_text(
+        &format!("Woven(weave: Plain, warp: {yarn}, weft: {yarn})"),
+        64,
+        4,
+    );
+    let pre = precompute(&maps, &settings(32, true), &|_| {}).unwrap();
+    for (name, p) in pre.sides() {
+        let th70 = 70f32.to_radians();
+        let (lo, hi) = p.ag_exact.as_ref().unwrap().a_over_cos_range(th70);
+        let (alo, ahi) = p.ag.a_over_cos_range(th70);
+        eprintln!("{name}: A/cosθ (θ ≤ 70°) exact {lo:.4}..{hi:.4}, ASG {alo:.4}..{ahi:.4}");
+        assert!(
+            lo > 0.85 && hi < 1.15,
+            "{name}: exact A/cos θ in {lo}..{hi}"
+        );
+        assert!(
+            alo > 0.8 && ahi < 1.2,
+            "{name}: ASG A/cos θ in {alo}..{ahi}"
         );
     }
 }

@@ -14,27 +14,41 @@
 //! directory, renamed over the target.
 
 use crate::error::{Error, Result};
+use crate::exact::{Exact, SAMPLE_MAX};
 use crate::math::Rgb;
 use std::io::Write;
 use std::path::Path;
 
-/// Per-pixel running sums (f64 so that long renders stay exact enough).
-#[derive(Clone, Copy, Debug, Default)]
+/// Per-pixel sums of the samples and of their squares, exact and order-independent
+/// ([`crate::exact`]): the same samples give the same sums however a render is split into
+/// pieces and in whatever order those are merged.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub struct PixelAcc {
-    pub sum: [f64; 3],
-    pub sum_sq: [f64; 3],
+    pub sum: [Exact; 3],
+    pub sum_sq: [Exact; 3],
     pub n: u32,
 }
 
 impl PixelAcc {
+    /// Adds a finite sample (each channel clamped to `±SAMPLE_MAX`).
     #[inline]
     pub fn add(&mut self, c: Rgb) {
         for (i, v) in c.to_array().into_iter().enumerate() {
-            let v = v as f64;
-            self.sum[i] += v;
-            self.sum_sq[i] += v * v;
+            let v = v.clamp(-SAMPLE_MAX, SAMPLE_MAX) as f64;
+            self.sum[i].add(Exact::from_f64(v));
+            // Exact: an f32 times an f32 fits f64's 53 bits.
+            self.sum_sq[i].add(Exact::from_f64(v * v));
         }
         self.n += 1;
+    }
+
+    /// Adds another accumulation of the same pixel (other samples of it).
+    pub fn merge(&mut self, o: &PixelAcc) {
+        for i in 0..3 {
+            self.sum[i].add(o.sum[i]);
+            self.sum_sq[i].add(o.sum_sq[i]);
+        }
+        self.n += o.n;
     }
 
     pub fn mean(&self) -> Rgb {
@@ -42,11 +56,8 @@ impl PixelAcc {
             return Rgb::ZERO;
         }
         let n = self.n as f64;
-        Rgb::new(
-            (self.sum[0] / n) as f32,
-            (self.sum[1] / n) as f32,
-            (self.sum[2] / n) as f32,
-        )
+        let m = |i: usize| (self.sum[i].to_f64() / n) as f32;
+        Rgb::new(m(0), m(1), m(2))
     }
 
     /// Variance of the mean (sample variance / n); 0 with fewer than 2 samples.
@@ -56,8 +67,8 @@ impl PixelAcc {
         }
         let n = self.n as f64;
         let v = |i: usize| {
-            let m = self.sum[i] / n;
-            (((self.sum_sq[i] - n * m * m) / (n - 1.0)).max(0.0) / n) as f32
+            let m = self.sum[i].to_f64() / n;
+            (((self.sum_sq[i].to_f64() - n * m * m) / (n - 1.0)).max(0.0) / n) as f32
         };
         Rgb::new(v(0), v(1), v(2))
     }

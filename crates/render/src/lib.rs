@@ -15,7 +15,9 @@
 //! - [`camera`], [`sampler`], [`film`]: image formation.
 //! - [`material`], [`light`], [`integrator`]: light transport; [`cloth`]: the cloth material;
 //!   [`baseline`]: the published cloth models it is compared with.
-//! - [`render()`]: the tiled, multi-threaded, deterministic driver.
+//! - [`render()`]: the tiled, multi-threaded, deterministic driver; [`piece`]: a render split
+//!   into pieces (sample ranges, windows) and their exact merge; [`exact`]: the sums that make
+//!   it exact.
 
 pub mod baseline;
 pub mod camera;
@@ -25,12 +27,14 @@ pub mod cloth;
 pub mod distrib;
 pub mod envmap;
 pub mod error;
+pub mod exact;
 pub mod film;
 pub mod geometry;
 pub mod integrator;
 pub mod light;
 pub mod material;
 pub mod math;
+pub mod piece;
 pub mod render;
 pub mod sampler;
 pub mod scene;

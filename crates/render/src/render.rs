@@ -12,6 +12,7 @@ use crate::camera::Camera;
 use crate::error::{Error, Result};
 use crate::film::{Film, PixelAcc};
 use crate::integrator::{radiance, RayStats};
+use crate::piece::{Piece, PieceHeader, Window, PIECE_FORMAT, TOOL};
 use crate::sampler::Sampler;
 use crate::scene::{Scene, Settings};
 use rayon::prelude::*;
@@ -34,12 +35,21 @@ pub struct RenderOptions {
     pub progress: bool,
     /// Set to stop after the tiles in flight; the result is then partial.
     pub cancel: Option<Arc<AtomicBool>>,
+    /// Only sample indices `A..B` of every pixel (a piece; default all, `0..spp`).
+    pub samples: Option<(u32, u32)>,
+    /// Only this window of the image (a piece; default the whole image).
+    pub window: Option<Window>,
 }
 
 /// What a render produced and how it went.
 #[derive(Clone, Debug)]
 pub struct RenderOutput {
+    /// The window's pixels (the whole image unless a window was asked for).
     pub film: Film,
+    /// Where the film lies in the image.
+    pub window: Window,
+    /// The sample indices rendered, `A..B`.
+    pub range: (u32, u32),
     pub settings: Settings,
     pub elapsed: Duration,
     /// Camera samples that reached the film.
@@ -58,6 +68,36 @@ impl RenderOutput {
 
     pub fn rays_per_sec(&self) -> f64 {
         (self.rays.closest + self.rays.shadow) as f64 / self.elapsed.as_secs_f64().max(1e-9)
+    }
+
+    /// The render as a piece (`key`: the content hash of its inputs, see [`crate::piece`]).
+    pub fn piece(&self, key: &str) -> Piece {
+        let s = &self.settings;
+        Piece {
+            header: PieceHeader {
+                format: PIECE_FORMAT,
+                tool: TOOL.into(),
+                key: key.into(),
+                width: s.width,
+                height: s.height,
+                spp: s.spp,
+                exposure: s.exposure,
+                variance: s.variance,
+                samples: self.range,
+                window: self.window,
+                nonfinite: self.nonfinite,
+                closest: self.rays.closest,
+                shadow: self.rays.shadow,
+                seconds: self.elapsed.as_secs_f64(),
+            },
+            pixels: self.film.pixels.clone(),
+        }
+    }
+
+    /// Whether this is the whole render (every sample of every pixel).
+    pub fn is_whole(&self) -> bool {
+        self.range == (0, self.settings.spp)
+            && self.window == Window::full(self.settings.width, self.settings.height)
     }
 }
 
@@ -139,10 +179,14 @@ pub fn effective_settings(scene: &Scene, o: &RenderOptions) -> Result<Settings> 
             msg: format!("must be 1..=32768, got {}x{}", s.width, s.height),
         });
     }
-    if s.spp == 0 {
+    if s.spp == 0 || s.spp > crate::exact::MAX_SPP {
         return Err(Error::Option {
             option: "spp",
-            msg: "must be >= 1".into(),
+            msg: if s.spp == 0 {
+                "must be >= 1".into()
+            } else {
+                format!("must be at most {}, got {}", crate::exact::MAX_SPP, s.spp)
+            },
         });
     }
     Ok(s)
@@ -164,11 +208,29 @@ pub fn render(scene: &Scene, opts: &RenderOptions) -> Result<RenderOutput> {
             option: "threads",
             msg: e.to_string(),
         })?;
-    let (w, h) = (settings.width, settings.height);
+    let win = opts
+        .window
+        .unwrap_or(Window::full(settings.width, settings.height));
+    win.check(settings.width, settings.height)
+        .map_err(|msg| Error::Option {
+            option: "tile",
+            msg,
+        })?;
+    let (first, last) = opts.samples.unwrap_or((0, settings.spp));
+    if first >= last || last > settings.spp {
+        return Err(Error::Option {
+            option: "samples",
+            msg: format!(
+                "{first}..{last} is not a range of sample indices inside 0..{} (A < B <= spp)",
+                settings.spp
+            ),
+        });
+    }
+    let (w, h) = (win.w, win.h);
     let mut tiles: Vec<Tile> = Vec::new();
-    for y0 in (0..h).step_by(TILE as usize) {
-        for x0 in (0..w).step_by(TILE as usize) {
-            let (tw, th) = (TILE.min(w - x0), TILE.min(h - y0));
+    for y0 in (win.y..win.y + h).step_by(TILE as usize) {
+        for x0 in (win.x..win.x + w).step_by(TILE as usize) {
+            let (tw, th) = (TILE.min(win.x + w - x0), TILE.min(win.y + h - y0));
             tiles.push(Tile {
                 x0,
                 y0,
@@ -182,7 +244,7 @@ pub fn render(scene: &Scene, opts: &RenderOptions) -> Result<RenderOutput> {
     }
     let spp = settings.spp;
     let round = (spp / 8).clamp(1, 16);
-    let total = w as u64 * h as u64 * spp as u64;
+    let total = w as u64 * h as u64 * (last - first) as u64;
     let bar = if opts.progress {
         let b = indicatif::ProgressBar::new(total);
         b.set_style(
@@ -202,9 +264,9 @@ pub fn render(scene: &Scene, opts: &RenderOptions) -> Result<RenderOutput> {
     };
     let start = Instant::now();
     let mut was_cancelled = false;
-    let mut s0 = 0;
-    while s0 < spp {
-        let s1 = (s0 + round).min(spp);
+    let mut s0 = first;
+    while s0 < last {
+        let s1 = (s0 + round).min(last);
         if cancelled() {
             was_cancelled = true;
             break;
@@ -236,7 +298,7 @@ pub fn render(scene: &Scene, opts: &RenderOptions) -> Result<RenderOutput> {
     let mut nonfinite = 0;
     for t in &tiles {
         for ty in 0..t.h {
-            let row = ((t.y0 + ty) * w + t.x0) as usize;
+            let row = ((t.y0 - win.y + ty) * w + t.x0 - win.x) as usize;
             film.pixels[row..row + t.w as usize]
                 .copy_from_slice(&t.px[(ty * t.w) as usize..((ty + 1) * t.w) as usize]);
         }
@@ -246,6 +308,8 @@ pub fn render(scene: &Scene, opts: &RenderOptions) -> Result<RenderOutput> {
     let samples = film.pixels.iter().map(|p| p.n as u64).sum();
     Ok(RenderOutput {
         film,
+        window: win,
+        range: (first, last),
         settings,
         elapsed,
         samples,

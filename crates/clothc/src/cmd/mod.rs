@@ -4,6 +4,7 @@ pub mod bsdf;
 pub mod compile;
 pub mod figure;
 pub mod inspect;
+pub mod merge;
 pub mod precompute;
 pub mod preview;
 pub mod render;

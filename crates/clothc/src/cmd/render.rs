@@ -13,6 +13,12 @@
 //! is set) and an sRGB PNG preview next to it. Command-line values override the scene's film and integrator settings.
 //! Ctrl-C stops early and still writes what is done (every pixel averaged over
 //! the samples it got). Prints render time, samples/s and rays/s.
+//!
+//! A piece of a scene's render: `--samples A..B` renders only sample indices `A..B` of every
+//! pixel, `--tile X,Y,W,H` only that window, `--piece` the whole as one piece; the output
+//! (`-o`, default `out/<scene name>.piece-<A>-<B>-<X>-<Y>-<W>-<H>.exr`) is then a piece file
+//! of exact per-pixel sums (`clothc_render::piece`), and `clothc merge` adds pieces into the
+//! image this command writes without them, byte for byte. An interrupted piece is not written.
 
 use super::CliError;
 use clothc_render::{render, RenderOptions, Scene};
@@ -59,6 +65,15 @@ pub struct Args {
     /// Do not draw the progress bar.
     #[arg(long)]
     pub no_progress: bool,
+    /// Scene file: render only sample indices A..B of every pixel, as a piece (see `clothc merge`).
+    #[arg(long, value_name = "A..B", value_parser = clothc_render::piece::parse_samples)]
+    pub samples: Option<(u32, u32)>,
+    /// Scene file: render only the window X,Y,W,H (pixels, top-left origin), as a piece.
+    #[arg(long, value_name = "X,Y,W,H", value_parser = clothc_render::piece::Window::parse)]
+    pub tile: Option<clothc_render::piece::Window>,
+    /// Scene file: write the render as a piece even when it is whole (one piece of one).
+    #[arg(long)]
+    pub piece: bool,
 }
 
 fn output_paths(a: &Args) -> (PathBuf, PathBuf) {
@@ -79,6 +94,36 @@ fn output_paths(a: &Args) -> (PathBuf, PathBuf) {
     };
     let png = exr.with_extension("png");
     (exr, png)
+}
+
+/// The content key a scene render's pieces carry: the scene text, the files it names, the
+/// effective settings and the tool version.
+pub fn scene_key(path: &Path, text: &str, s: &clothc_render::scene::Settings) -> String {
+    let mut parts: Vec<Vec<u8>> = vec![
+        b"render-scene".to_vec(),
+        env!("CARGO_PKG_VERSION").as_bytes().to_vec(),
+        text.as_bytes().to_vec(),
+        format!("{s:?}").into_bytes(),
+    ];
+    parts.extend(clothc_render::scene::named_inputs(path, text));
+    let refs: Vec<&[u8]> = parts.iter().map(|p| p.as_slice()).collect();
+    clothc_bundle::input_hash(&refs)
+}
+
+fn piece_path(a: &Args, out: &clothc_render::RenderOutput) -> PathBuf {
+    if let Some(p) = &a.out {
+        return p.with_extension("exr");
+    }
+    let stem = a
+        .scene
+        .file_stem()
+        .map(|s| s.to_string_lossy().to_string())
+        .unwrap_or_else(|| "render".into());
+    let (r, w) = (out.range, out.window);
+    Path::new("out").join(format!(
+        "{stem}.piece-{}-{}-{}-{}-{}-{}.exr",
+        r.0, r.1, w.x, w.y, w.w, w.h
+    ))
 }
 
 fn run_bundle(a: Args) -> Result<(), CliError> {
@@ -143,7 +188,19 @@ pub fn run(a: Args) -> Result<(), CliError> {
             )));
         }
     }
+    let as_piece = a.piece || a.samples.is_some() || a.tile.is_some();
     let scene = Scene::load(&a.scene).map_err(|e| CliError::from_error(&e))?;
+    // The text the key hashes is read before rendering, beside the load.
+    let text = if as_piece {
+        clothc_bundle::limits::read_text_limited(
+            &a.scene,
+            clothc_bundle::limits::MAX_TEXT_FILE_BYTES,
+            "a scene",
+        )
+        .map_err(|e| CliError(format!("{}: {e}", a.scene.display())))?
+    } else {
+        String::new()
+    };
     let cancel = Arc::new(AtomicBool::new(false));
     {
         let c = cancel.clone();
@@ -162,8 +219,34 @@ pub fn run(a: Args) -> Result<(), CliError> {
         threads: a.threads,
         progress: !a.no_progress,
         cancel: Some(cancel),
+        samples: a.samples,
+        window: a.tile,
     };
     let out = render(&scene, &opts).map_err(|e| CliError::from_error(&e))?;
+    if as_piece {
+        if out.cancelled {
+            return Err(CliError(
+                "interrupted: no piece was written (a partial piece would leave the merge short of samples); run it again"
+                    .into(),
+            ));
+        }
+        let path = piece_path(&a, &out);
+        out.piece(&scene_key(&a.scene, &text, &out.settings))
+            .write(&path)
+            .map_err(|e| CliError::from_error(&e))?;
+        println!(
+            "rendered samples {}..{} of {} in the window {} of {}x{} in {:.2} s: wrote the piece {}",
+            out.range.0,
+            out.range.1,
+            out.settings.spp,
+            out.window,
+            out.settings.width,
+            out.settings.height,
+            out.elapsed.as_secs_f64(),
+            path.display()
+        );
+        return Ok(());
+    }
     let (exr, png) = output_paths(&a);
     out.film
         .write_exr(&exr, out.settings.variance)
@@ -215,6 +298,9 @@ mod tests {
             width: None,
             height: None,
             no_progress: true,
+            samples: None,
+            tile: None,
+            piece: false,
         }
     }
 

@@ -105,3 +105,15 @@ pub fn shifted(m: &Maps, di: usize, dj: usize) -> Maps {
         back: sh(&m.back),
     }
 }
+
+/// A pattern given as text compiled at `n` texels with `supersampling` samples per texel.
+pub fn compiled_text(text: &str, n: u32, supersampling: u32) -> Maps {
+    let loaded = clothc_pattern::load_str(text, "test.ron", Path::new("."))
+        .unwrap_or_else(|e| panic!("{e}"));
+    let fabric = loaded.lower().unwrap_or_else(|e| panic!("{e}"));
+    let settings = clothc_pattern::RasterSettings {
+        resolution: n,
+        supersampling,
+    };
+    clothc_pattern::rasterise(&fabric, settings, &|_| {})
+}

@@ -38,8 +38,11 @@ pub(super) fn build(
             ),
         ));
     }
-    if fl.spp == 0 {
-        return Err(ctx.invalid("film.spp", "must be >= 1"));
+    if fl.spp == 0 || fl.spp > crate::exact::MAX_SPP {
+        return Err(ctx.invalid(
+            "film.spp",
+            format!("must be 1..={}, got {}", crate::exact::MAX_SPP, fl.spp),
+        ));
     }
     ctx.finite("film.exposure", &[fl.exposure])?;
     let c = &desc.camera;

@@ -91,6 +91,31 @@
 
 pub mod desc;
 
+/// What a content key of a render must hold besides the scene text: every file the text names
+/// (meshes, textures, environment maps), and the manifest (which holds the content hash) of
+/// every bundle it names directly, each after its name as written. Files that cannot be read
+/// add nothing (the scene load reports them).
+pub fn named_inputs(scene_path: &Path, scene_text: &str) -> Vec<Vec<u8>> {
+    use clothc_bundle::limits::{read_limited, MAX_IMAGE_FILE_BYTES};
+    let dir = scene_path.parent().unwrap_or(Path::new("."));
+    let mut parts = Vec::new();
+    for lit in scene_text.split('"').skip(1).step_by(2) {
+        let p = dir.join(lit);
+        let file = if p.is_file() {
+            p
+        } else if p.join("manifest.ron").is_file() {
+            p.join("manifest.ron")
+        } else {
+            continue;
+        };
+        if let Ok(b) = read_limited(&file, MAX_IMAGE_FILE_BYTES, "a file the scene names") {
+            parts.push(lit.as_bytes().to_vec());
+            parts.push(b);
+        }
+    }
+    parts
+}
+
 mod build;
 mod cloth_info;
 mod cloth_load;
