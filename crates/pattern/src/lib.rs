@@ -308,12 +308,14 @@ impl Loaded {
         })
     }
 
-    /// Content hash of everything a compile depends on.
+    /// Content hash of everything a compile depends on (the compiler's code through
+    /// [`COMPILER_REVISION`]).
     pub fn hash(&self, settings: RasterSettings) -> String {
         let draft = self.draft.as_ref().map_or("", |d| d.0.text.as_str());
         clothc_bundle::input_hash(&[
             b"compile",
             env!("CARGO_PKG_VERSION").as_bytes(),
+            &COMPILER_REVISION.to_le_bytes(),
             self.source.text.as_bytes(),
             draft.as_bytes(),
             &settings.resolution.to_le_bytes(),
@@ -321,6 +323,12 @@ impl Loaded {
         ])
     }
 }
+
+/// The revision of the compiler's lowering and rasterising, part of every compile's content
+/// hash: bump it with any change that alters the maps of some pattern, so that a stage cache
+/// made before never serves the old maps under the new code (the crate version alone changes
+/// only at releases). 2: the ply groove is capped at a round ply (a ply twist near 90°).
+pub const COMPILER_REVISION: u32 = 2;
 
 /// The manifest's yarn table for a fabric; `id` = 1 + index.
 pub fn yarn_records(f: &Fabric) -> Vec<YarnRecord> {

@@ -32,11 +32,9 @@ const A_OVER_COS: (f32, f32) = (0.3, 1.3);
 /// Fabrics known to break the `A / cos θ` bound, with why (docs/robustness.md): their values
 /// must still be finite, and the test fails when one of them comes within the bound (so that
 /// it leaves this list).
-const A_OVER_COS_OPEN: &[(&str, &str)] = &[(
-    "twist-max",
-    "ply twist near 90° turns the ply normals almost perpendicular to the shading normal, and \
-     A's 1 / max(ns·np, 0.001) weight blows up (A/cos θ up to 7.7)",
-)];
+/// (None now: `twist-max` left it when the rasteriser capped the ply bulge at round, see
+/// docs/robustness.md.)
+const A_OVER_COS_OPEN: &[(&str, &str)] = &[];
 
 /// The white-furnace version of a pattern: the same geometry, σ, T and w, with the albedos
 /// that conserve energy in this model for any of them (docs/model.md section 1): white
