@@ -24,6 +24,8 @@ enum Command {
     Bsdf(cmd::bsdf::Args),
     /// Compile a pattern (RON or WIF) into a ply-level map bundle.
     Compile(cmd::compile::Args),
+    /// Run a pipeline on a Slurm cluster: prepare, a job array of pieces, an exact merge.
+    Farm(cmd::farm::Args),
     /// Run pipelines and assemble the labelled model × lighting comparison grid and timings.
     Figure(cmd::figure::Args),
     /// Print a bundle's manifest and per-part statistics.
@@ -55,6 +57,7 @@ fn main() -> ExitCode {
     let result = match cli.command {
         Command::Bsdf(a) => cmd::bsdf::run(a),
         Command::Compile(a) => cmd::compile::run(a),
+        Command::Farm(a) => cmd::farm::run(a),
         Command::Figure(a) => cmd::figure::run(a),
         Command::Inspect(a) => cmd::inspect::run(a),
         Command::Merge(a) => cmd::merge::run(a),

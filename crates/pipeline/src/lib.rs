@@ -7,6 +7,8 @@
 //! - [`stages`]: the compile and precompute stages as functions (shared with `clothc compile`
 //!   and `clothc precompute`).
 //! - [`run`]: [`run_pipeline`], the model report and the stage timings.
+//! - [`pieces`]: the render whole, as one piece of several, or merged from pieces (`clothc
+//!   farm`).
 //! - [`swatch`]: `clothc render BUNDLE`, a compiled bundle in a built-in swatch scene.
 //! - [`figure`]: `clothc figure OUT.png PIPELINE...`, the labelled model × lighting grid and
 //!   its timing tables.
@@ -25,6 +27,7 @@ mod cached;
 pub mod claims;
 pub mod figure;
 mod outputs;
+pub mod pieces;
 pub mod progress;
 pub mod quality;
 mod report;

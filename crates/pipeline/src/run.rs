@@ -32,13 +32,14 @@
 use crate::cache::Cache;
 use crate::cached::{compile_fabric, precompute_fabric};
 use crate::outputs::{read_seconds, render_key, write_seconds, write_text};
+use crate::pieces::{render_step, PieceMode};
 use crate::quality::{Knobs, Quality};
 use crate::report::{model_report, timings_table};
 use crate::spec::{self, ClothModel, PipelineSpec, PrecomputeSpec};
 use crate::Error;
 use clothc_render::scene::desc::{ClothModelDesc, LevelsDesc, MaterialDesc, VisibilityDesc};
 use clothc_render::scene::{ClothSource, Scene, ScenePreset};
-use clothc_render::{render, RenderOptions};
+use clothc_render::RenderOptions;
 use std::collections::{BTreeMap, HashMap};
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
@@ -60,6 +61,10 @@ pub struct RunOptions {
     pub cancel: Option<Arc<AtomicBool>>,
     /// A quality preset, overriding the pipeline's `quality` ([`crate::quality`]).
     pub quality: Option<Quality>,
+    /// The stage cache, overriding the pipeline's `cache` (a farm's shared directory).
+    pub cache: Option<PathBuf>,
+    /// Whole render, prepare only, one piece, or a merge of pieces ([`crate::pieces`]).
+    pub pieces: PieceMode,
 }
 
 /// One stage of one fabric (or the render), and whether it was computed or reused.
@@ -151,7 +156,7 @@ fn normalize(p: &Path) -> PathBuf {
     }
 }
 
-fn resolve(pipeline: &Path, spec: &PipelineSpec) -> Paths {
+pub(crate) fn resolve(pipeline: &Path, spec: &PipelineSpec) -> Paths {
     let dir = pipeline.parent().unwrap_or(Path::new("."));
     let name = pipeline
         .file_stem()
@@ -205,7 +210,11 @@ pub fn read_pipeline(path: &Path) -> Result<PipelineSpec, Error> {
 /// fabric's resolution and shadowing, the precompute, the samples per pixel (unless
 /// `--spp` gives them). The scene-level knobs (visibility, levels, model) go through the
 /// [`ClothSource`]s.
-fn with_preset(spec: &PipelineSpec, preset: Option<Knobs>, cli_spp: bool) -> PipelineSpec {
+pub(crate) fn with_preset(
+    spec: &PipelineSpec,
+    preset: Option<Knobs>,
+    cli_spp: bool,
+) -> PipelineSpec {
     let mut s = spec.clone();
     let Some(k) = preset else {
         return s;
@@ -310,7 +319,10 @@ pub fn run_spec(
     let quality = opts.quality.or(spec.quality);
     let preset = quality.map(|q| q.knobs());
     let spec = &with_preset(spec, preset, opts.spp.is_some());
-    let paths = resolve(pipeline, spec);
+    let mut paths = resolve(pipeline, spec);
+    if let Some(c) = &opts.cache {
+        paths.cache = c.clone();
+    }
     let pfile = pipeline.display().to_string();
     let scene_text = read_text(&paths.scene, "a scene").map_err(|e| Error::Input {
         file: pfile.clone(),
@@ -571,6 +583,24 @@ pub fn run_spec(
         )?;
     }
 
+    if opts.pieces == PieceMode::Prepare {
+        say(format!(
+            "prepared: {} stage(s) computed, the cache {} holds what the render needs",
+            stages_done.iter().filter(|s| s.computed).count(),
+            paths.cache.display()
+        ));
+        return Ok(RunSummary {
+            stages: stages_done,
+            image: paths.output.join("image.exr"),
+            report: String::new(),
+            cancelled: false,
+            models: Vec::new(),
+            compile_s: times.compile,
+            pre_ag_s: times.pre_ag,
+            pre_v_s: times.pre_v,
+        });
+    }
+
     // 4. Render, once per model.
     let multi = spec.models.as_slice() != [ClothModel::Clothc];
     let mut report = format!("model report — {}\n", paths.name);
@@ -653,7 +683,10 @@ pub fn run_spec(
         }
         let image = out_dir.join("image.exr");
         let key_file = out_dir.join("render.key");
+        // A piece or a merge is always done when asked (a piece already there is kept).
+        let whole = opts.pieces == PieceMode::Whole;
         let up_to_date = !opts.force
+            && whole
             && image.is_file()
             && read_text(&key_file, "a cache key").is_ok_and(|k| k.trim() == render_key);
         let what = if multi {
@@ -670,32 +703,48 @@ pub fn run_spec(
                 path: out_dir.display().to_string(),
                 msg: e.to_string(),
             })?;
-            let out = render(&scene, &render_opts).map_err(|e| Error::Render(crate::chain(&e)))?;
+            let out = render_step(
+                &scene,
+                &render_opts,
+                opts.pieces,
+                &render_key,
+                &out_dir,
+                opts.force,
+            )?;
             cancelled = out.cancelled;
-            let secs = out.elapsed.as_secs_f64();
+            let secs = out.seconds;
             render_s = Some(secs);
-            let _ = std::fs::remove_file(&key_file);
-            // Both write through a temporary file and a rename.
-            out.film
-                .write_exr(&image, out.settings.variance)
-                .map_err(|e| Error::Render(crate::chain(&e)))?;
-            out.film
-                .write_png(&image.with_extension("png"), out.settings.exposure)
-                .map_err(|e| Error::Render(crate::chain(&e)))?;
-            say(format!(
-                "{what}: {}×{} at {} spp in {secs:.2} s ({:.2} M rays/s: {:.2} M camera/bounce + {:.2} M shadow){}",
-                s.width,
-                s.height,
-                s.spp,
-                out.rays_per_sec() / 1e6,
-                out.rays.closest as f64 / 1e6,
-                out.rays.shadow as f64 / 1e6,
+            if let Some(film) = &out.film {
+                let _ = std::fs::remove_file(&key_file);
+                // Both write through a temporary file and a rename.
+                film.write_exr(&image, out.variance)
+                    .map_err(|e| Error::Render(crate::chain(&e)))?;
+                film.write_png(&image.with_extension("png"), out.exposure)
+                    .map_err(|e| Error::Render(crate::chain(&e)))?;
+            }
+            let rays_line = format!(
+                "{:.2} M camera/bounce + {:.2} M shadow rays{}",
+                out.rays.0 as f64 / 1e6,
+                out.rays.1 as f64 / 1e6,
                 if out.nonfinite > 0 {
                     format!(", {} non-finite samples dropped", out.nonfinite)
                 } else {
                     String::new()
                 }
-            ));
+            );
+            if out.line.is_empty() {
+                say(format!(
+                    "{what}: {}×{} at {} spp in {secs:.2} s ({:.2} M rays/s: {rays_line})",
+                    s.width,
+                    s.height,
+                    s.spp,
+                    (out.rays.0 + out.rays.1) as f64 / secs.max(1e-9) / 1e6,
+                ));
+            } else if out.rays == (0, 0) {
+                say(format!("{what}: {}", out.line));
+            } else {
+                say(format!("{what}: {} ({rays_line})", out.line));
+            }
             for (name, hits) in scene.cloth_missing_side_hits() {
                 let line = format!(
                     "  warning: cloth {name:?}: {hits} hits on a side the precompute left out (shaded without shadowing); rerun with that side precomputed if it shows"
@@ -703,7 +752,7 @@ pub fn run_spec(
                 say(line.trim_start().to_owned());
                 let _ = writeln!(report, "{line}");
             }
-            if !cancelled {
+            if !cancelled && out.film.is_some() {
                 write_seconds(&out_dir, secs, None);
                 write_text(&key_file, &render_key)?;
             }
@@ -732,11 +781,15 @@ pub fn run_spec(
             break;
         }
     }
-    write_text(&paths.output.join("report.txt"), &report)?;
+    let piece = matches!(opts.pieces, PieceMode::Piece { .. });
     let (md, json) = timings_table(&paths.name, multi, &stages_done, &times, &runs);
-    write_text(&paths.output.join("timings.md"), &md)?;
-    write_text(&paths.output.join("timings.json"), &json)?;
-    if opts.verbose {
+    // A piece leaves the report and the timings to the merge (several pieces run at once).
+    if !piece {
+        write_text(&paths.output.join("report.txt"), &report)?;
+        write_text(&paths.output.join("timings.md"), &md)?;
+        write_text(&paths.output.join("timings.json"), &json)?;
+    }
+    if opts.verbose && !piece {
         print!("{report}");
         print!("{md}");
         for r in &runs {

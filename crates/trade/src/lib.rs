@@ -283,6 +283,7 @@ fn run_job(spec: &TradeSpec, out: &Path, job: &Job, threads: usize) -> Result<Do
         verbose: false,
         cancel: None,
         quality: None,
+        ..Default::default()
     };
     let r = run_spec(&pspec, &out.join("trade.ron"), &opts).map_err(|e| Error::Stage {
         what: what.clone(),

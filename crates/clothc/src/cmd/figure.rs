@@ -111,6 +111,7 @@ pub fn run(a: Args) -> Result<(), CliError> {
         verbose: true,
         cancel: Some(ctrl_c()),
         quality: None,
+        ..Default::default()
     };
     let f = make_figure(&out, &a.pipelines, &opts).map_err(|e| CliError(e.to_string()))?;
     print!("{}", f.table);

@@ -2,6 +2,7 @@
 
 pub mod bsdf;
 pub mod compile;
+pub mod farm;
 pub mod figure;
 pub mod inspect;
 pub mod merge;

@@ -162,6 +162,7 @@ fn run_bundle(a: Args) -> Result<(), CliError> {
         verbose: true,
         cancel: Some(super::run::ctrl_c()),
         quality: None,
+        ..Default::default()
     };
     let s = clothc_pipeline::swatch::render_bundle(&a.scene, &o, &run)
         .map_err(|e| CliError(e.to_string()))?;
