@@ -37,7 +37,7 @@ fn fails(o: Output) -> String {
 
 const SCENE: &str = r#"Scene(
     camera: (from: (0, 1, 4), to: (0, 0.3, 0), fov: 40, fov_axis: X),
-    film: (width: 40, height: 30, spp: 8, variance: true, exposure: 1),
+    film: (width: 40, height: 30, spp: 20, variance: true, exposure: 1),
     materials: {
         "m": Diffuse(albedo: Rgb(0.6, 0.5, 0.4)),
         "t": DiffuseTransmitter(reflectance: Rgb(0.3, 0.4, 0.5), transmittance: Rgb(0.4, 0.3, 0.2)),
@@ -64,30 +64,37 @@ fn pieces_by_samples_and_tiles_merge_to_the_single_render_bytes() {
     let d = t.path();
     std::fs::write(d.join("s.ron"), SCENE).unwrap();
     render(d, &["-o", "whole.exr"]);
-    render(d, &["--samples", "0..3", "-o", "p/a.exr"]);
+    render(d, &["--samples", "0..8", "-o", "p/a.exr"]);
     render(
         d,
-        &["--samples", "3..8", "--tile", "0,0,40,17", "-o", "p/b.exr"],
+        &["--samples", "8..20", "--tile", "0,0,40,17", "-o", "p/b.exr"],
     );
     render(
         d,
-        &["--samples", "3..8", "--tile", "0,17,25,13", "-o", "p/c.exr"],
+        &[
+            "--samples",
+            "8..20",
+            "--tile",
+            "0,17,25,13",
+            "-o",
+            "p/c.exr",
+        ],
     );
-    let out = render(d, &["--samples", "3..8", "--tile", "25,17,15,13"]);
-    assert!(out.contains("s.piece-3-8-25-17-15-13.exr"), "{out}");
+    let out = render(d, &["--samples", "8..20", "--tile", "25,17,15,13"]);
+    assert!(out.contains("s.piece-8-20-25-17-15-13.exr"), "{out}");
     let m = ok(clothc(
         d,
         &[
             "merge",
             "p/c.exr",
-            "out/s.piece-3-8-25-17-15-13.exr",
+            "out/s.piece-8-20-25-17-15-13.exr",
             "p/a.exr",
             "p/b.exr",
             "-o",
             "merged.exr",
         ],
     ));
-    assert!(m.contains("merged 4 pieces into 40x30 at 8 spp"), "{m}");
+    assert!(m.contains("merged 4 pieces into 40x30 at 20 spp"), "{m}");
     for f in ["exr", "png"] {
         let (a, b) = (
             std::fs::read(d.join(format!("whole.{f}"))).unwrap(),
@@ -113,9 +120,9 @@ fn bad_pieces_are_refused_naming_them_and_nothing_is_written() {
         SCENE.replace("0.6, 0.5, 0.4", "0.6, 0.5, 0.5"),
     )
     .unwrap();
-    render(d, &["--samples", "0..4", "-o", "a.exr"]);
-    render(d, &["--samples", "4..8", "-o", "b.exr"]);
-    render(d, &["--samples", "2..8", "-o", "c.exr"]);
+    render(d, &["--samples", "0..16", "-o", "a.exr"]);
+    render(d, &["--samples", "16..20", "-o", "b.exr"]);
+    render(d, &["--samples", "8..20", "-o", "c.exr"]);
     ok(clothc(
         d,
         &[
@@ -123,12 +130,15 @@ fn bad_pieces_are_refused_naming_them_and_nothing_is_written() {
             "s2.ron",
             "--no-progress",
             "--samples",
-            "4..8",
+            "16..20",
             "-o",
             "other.exr",
         ],
     ));
-    render(d, &["--samples", "4..8", "--spp", "16", "-o", "spp16.exr"]);
+    render(
+        d,
+        &["--samples", "16..24", "--spp", "24", "-o", "spp24.exr"],
+    );
     let merge = |args: &[&str]| {
         let mut a = vec!["merge"];
         a.extend_from_slice(args);
@@ -136,10 +146,10 @@ fn bad_pieces_are_refused_naming_them_and_nothing_is_written() {
         fails(clothc(d, &a))
     };
     let e = merge(&["a.exr"]);
-    assert!(e.contains("gap") && e.contains("samples 4..8"), "{e}");
+    assert!(e.contains("gap") && e.contains("samples 16..20"), "{e}");
     let e = merge(&["a.exr", "c.exr"]);
     assert!(
-        e.contains("a.exr and c.exr overlap") && e.contains("2..4"),
+        e.contains("a.exr and c.exr overlap") && e.contains("8..16"),
         "{e}"
     );
     let e = merge(&["a.exr", "other.exr"]);
@@ -147,7 +157,7 @@ fn bad_pieces_are_refused_naming_them_and_nothing_is_written() {
         e.contains("a.exr and other.exr are not pieces of the same render"),
         "{e}"
     );
-    let e = merge(&["a.exr", "spp16.exr"]);
+    let e = merge(&["a.exr", "spp24.exr"]);
     assert!(e.contains("not pieces of the same render"), "{e}");
     let bytes = std::fs::read(d.join("b.exr")).unwrap();
     std::fs::write(d.join("short.exr"), &bytes[..bytes.len() / 2]).unwrap();
@@ -161,9 +171,14 @@ fn bad_pieces_are_refused_naming_them_and_nothing_is_written() {
     assert!(e.contains("--samples") && e.contains("A < B"), "{e}");
     let e = fails(clothc(
         d,
-        &["render", "s.ron", "--no-progress", "--samples", "0..9"],
+        &["render", "s.ron", "--no-progress", "--samples", "0..24"],
     ));
-    assert!(e.contains("samples") && e.contains("0..8"), "{e}");
+    assert!(e.contains("samples") && e.contains("0..20"), "{e}");
+    let e = fails(clothc(
+        d,
+        &["render", "s.ron", "--no-progress", "--samples", "0..12"],
+    ));
+    assert!(e.contains("multiple of 8"), "{e}");
     let e = fails(clothc(d, &["render", "s.ron", "--tile", "1,2,3"]));
     assert!(e.contains("--tile") && e.contains("X,Y,W,H"), "{e}");
     let e = fails(clothc(

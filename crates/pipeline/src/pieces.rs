@@ -3,13 +3,15 @@
 //!
 //! A whole render is one piece merged into the image (the same code as merging many), so the
 //! image of `clothc run` and the merge of any split are the same bytes. Piece `K` of `N`
-//! renders sample indices `K·spp/N .. (K+1)·spp/N` of every pixel (every piece the whole
-//! image, so the pieces take about equally long) into
+//! renders about `spp/N` sample indices of every pixel, whole blocks of 8
+//! (`clothc_render::exact::BLOCK`; every piece the whole image, so the pieces take about equally
+//! long), into
 //! `OUTPUT/pieces/piece-K-of-N.exr` (`OUTPUT/MODEL/pieces/…` with several models); the
 //! merge reads exactly those `N` files, checks that each belongs to the render the pipeline
 //! describes now (its content key), and writes the image, the report and the timings.
 
 use crate::Error;
+use clothc_render::exact::BLOCK;
 use clothc_render::piece::{merge, Piece};
 use clothc_render::{render, RenderOptions, Scene};
 use std::path::{Path, PathBuf};
@@ -47,20 +49,27 @@ impl PieceMode {
     }
 }
 
-/// The sample range of piece `index` of `count` at `spp` samples per pixel.
+/// Blocks of [`BLOCK`] sample indices at `spp` samples per pixel (the last may be short).
+fn blocks(spp: u32) -> u32 {
+    spp.div_ceil(BLOCK)
+}
+
+/// The sample range of piece `index` of `count` at `spp` samples per pixel: whole blocks of
+/// [`BLOCK`] samples, as even as they go.
 pub fn piece_range(index: u32, count: u32, spp: u32) -> (u32, u32) {
-    let at = |k: u32| (k as u64 * spp as u64 / count as u64) as u32;
+    let at = |k: u32| ((k as u64 * blocks(spp) as u64 / count as u64) as u32 * BLOCK).min(spp);
     (at(index), at(index + 1))
 }
 
-/// Checks that `count` pieces can split `spp`: each must get at least one sample.
+/// Checks that `count` pieces can split `spp`: each must get at least one block of samples.
 pub fn check_count(count: u32, spp: u32) -> Result<(), String> {
     if count == 0 {
         return Err("the number of pieces must be at least 1".into());
     }
-    if count > spp {
+    if count > blocks(spp) {
         return Err(format!(
-            "{count} pieces for {spp} samples per pixel: each piece renders whole samples of every pixel, so at most {spp} pieces (or raise spp)"
+            "{count} pieces for {spp} samples per pixel: each piece renders whole blocks of {BLOCK} samples of every pixel (so that the merge is exact), so at most {} pieces (or raise spp)",
+            blocks(spp)
         ));
     }
     Ok(())
@@ -281,18 +290,20 @@ mod tests {
 
     #[test]
     fn pieces_split_the_samples_exactly_once() {
-        for (n, spp) in [(1, 1), (3, 8), (4, 128), (7, 7), (5, 12)] {
+        for (n, spp) in [(1, 1), (1, 8), (3, 24), (4, 128), (7, 60), (2, 12), (5, 33)] {
             let mut at = 0;
             for k in 0..n {
                 let (a, b) = piece_range(k, n, spp);
                 assert_eq!(a, at);
                 assert!(b > a, "{k}/{n} of {spp}");
+                assert!(a.is_multiple_of(BLOCK) && (b.is_multiple_of(BLOCK) || b == spp));
                 at = b;
             }
             assert_eq!(at, spp);
         }
         assert!(check_count(0, 8).is_err());
-        assert!(check_count(9, 8).unwrap_err().contains("at most 8 pieces"));
+        assert!(check_count(2, 8).unwrap_err().contains("at most 1 pieces"));
+        assert!(check_count(4, 25).is_ok() && check_count(5, 25).is_err());
     }
 
     #[test]

@@ -8,6 +8,11 @@
 //! those integers with wrapping arithmetic, which is associative and commutative. Whatever the
 //! split and the order, a pixel's sum is the same integer, and its mean the same `f32`.
 //!
+//! A pixel's samples are summed in `f64` over fixed blocks of [`BLOCK`] consecutive sample
+//! indices (`0..8`, `8..16`, …, each from zero, in index order), and each block's sums are then
+//! added exactly: the rounding inside a block is the same in every split whose pieces start and
+//! end on block boundaries, and the exact additions cost an eighth of one per sample.
+//!
 //! Range: samples are clamped to `±SAMPLE_MAX` (2^40 ≈ 1.1e12, far above any radiance a scene
 //! of ours makes; a sample beyond it is a firefly that would dominate the pixel anyway), so a
 //! square is below 2^80 and the fixed-point value below 2^144; with `MAX_SPP` samples the sums
@@ -19,6 +24,9 @@ pub const FRACTION_BITS: i32 = 64;
 pub const SAMPLE_MAX: f32 = (1u64 << 40) as f32;
 /// The most samples per pixel the sums hold without overflow (2^22 ≈ 4.2 M).
 pub const MAX_SPP: u32 = 1 << 22;
+/// Sample indices per block of `f64` sums (module docs): pieces of a render split by sample
+/// range start and end on multiples of it (or at the end, `spp`).
+pub const BLOCK: u32 = 8;
 
 /// A 192-bit two's-complement fixed-point number (64 fraction bits), little-endian words.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
@@ -27,45 +35,42 @@ pub struct Exact(pub [u64; 3]);
 impl Exact {
     /// `x` in fixed point, truncated toward zero; `x` must be finite with `|x| < 2^126` (a
     /// larger magnitude is clamped there, a NaN gives 0).
+    #[inline]
     pub fn from_f64(x: f64) -> Exact {
-        if x.is_nan() || x == 0.0 {
-            return Exact::default();
-        }
-        let x = x.clamp(-(2f64.powi(126)), 2f64.powi(126));
+        // Integer work only: x = m·2^(e−1075) with m < 2^53, so x·2^64 = m << (e − 1011).
+        const MAX_BITS: u64 = (1023 + 126) << 52; // 2^126
         let bits = x.to_bits();
-        let exp = ((bits >> 52) & 0x7ff) as i32;
-        let frac = bits & ((1u64 << 52) - 1);
-        // x = m · 2^e, m < 2^53.
+        let mut mag_bits = bits & !(1u64 << 63);
+        if mag_bits > 0x7ff0_0000_0000_0000 {
+            return Exact::default(); // NaN
+        }
+        mag_bits = mag_bits.min(MAX_BITS);
+        let exp = (mag_bits >> 52) as i32;
+        let frac = mag_bits & ((1u64 << 52) - 1);
         let (m, e) = if exp == 0 {
-            (frac, -1074)
+            (frac, 1)
         } else {
-            (frac | (1u64 << 52), exp - 1075)
+            (frac | (1u64 << 52), exp)
         };
-        let shift = e + FRACTION_BITS;
-        let mag = if shift <= -64 {
-            Exact::default()
-        } else if shift < 0 {
-            Exact([m >> (-shift), 0, 0])
+        let shift = e - 1011;
+        let mag = if shift < 0 {
+            if shift <= -64 {
+                Exact::default()
+            } else {
+                Exact([m >> (-shift), 0, 0])
+            }
+        } else if shift < 75 {
+            let v = (m as u128) << shift;
+            Exact([v as u64, (v >> 64) as u64, 0])
         } else {
-            Exact::default().or_shifted(m, shift as u32)
+            let v = (m as u128) << (shift - 64);
+            Exact([0, v as u64, (v >> 64) as u64])
         };
-        if x < 0.0 {
+        if bits >> 63 != 0 {
             mag.negated()
         } else {
             mag
         }
-    }
-
-    /// `self | (m << shift)` over 192 bits (`shift` ≤ 138 keeps all of `m`).
-    fn or_shifted(mut self, m: u64, shift: u32) -> Exact {
-        let (word, bit) = ((shift / 64) as usize, shift % 64);
-        if word < 3 {
-            self.0[word] |= m << bit;
-        }
-        if bit > 0 && word + 1 < 3 {
-            self.0[word + 1] |= m >> (64 - bit);
-        }
-        self
     }
 
     /// Two's-complement negation.

@@ -29,17 +29,47 @@ pub struct PixelAcc {
     pub n: u32,
 }
 
-impl PixelAcc {
+/// A pixel's `f64` sums over the current block of [`crate::exact::BLOCK`] sample indices,
+/// added exactly into its [`PixelAcc`] when the block ends.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct BlockAcc {
+    pub sum: [f64; 3],
+    pub sum_sq: [f64; 3],
+    pub n: u32,
+}
+
+impl BlockAcc {
     /// Adds a finite sample (each channel clamped to `±SAMPLE_MAX`).
     #[inline]
     pub fn add(&mut self, c: Rgb) {
         for (i, v) in c.to_array().into_iter().enumerate() {
             let v = v.clamp(-SAMPLE_MAX, SAMPLE_MAX) as f64;
-            self.sum[i].add(Exact::from_f64(v));
-            // Exact: an f32 times an f32 fits f64's 53 bits.
-            self.sum_sq[i].add(Exact::from_f64(v * v));
+            self.sum[i] += v;
+            self.sum_sq[i] += v * v;
         }
         self.n += 1;
+    }
+}
+
+impl PixelAcc {
+    /// Adds a finite sample as a block of its own.
+    pub fn add(&mut self, c: Rgb) {
+        let mut b = BlockAcc::default();
+        b.add(c);
+        self.add_block(&b);
+    }
+
+    /// Adds a block's sums exactly.
+    #[inline]
+    pub fn add_block(&mut self, b: &BlockAcc) {
+        if b.n == 0 {
+            return;
+        }
+        for i in 0..3 {
+            self.sum[i].add(Exact::from_f64(b.sum[i]));
+            self.sum_sq[i].add(Exact::from_f64(b.sum_sq[i]));
+        }
+        self.n += b.n;
     }
 
     /// Adds another accumulation of the same pixel (other samples of it).

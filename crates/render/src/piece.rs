@@ -2,9 +2,10 @@
 //! both) written on its own, and the exact merge of pieces into the image one process makes.
 //!
 //! Every sample is a pure function of `(pixel, sample index, dimension, seed)`
-//! ([`crate::sampler`]) and a pixel's sums are exact integers ([`crate::exact`]), so the
-//! pieces of a render, made on any machines in any order, add up to the very sums of the
-//! single-process render, and the merged image has its bytes.
+//! ([`crate::sampler`]) and a pixel's sums are exact integers over blocks of 8 sample indices
+//! ([`crate::exact`]), so the pieces of a render, made on any machines in any order, add up to
+//! the very sums of the single-process render, and the merged image has its bytes. A piece's
+//! sample range therefore starts and ends on a multiple of 8 (or ends at the spp).
 //!
 //! A piece file is an OpenEXR image with one part whose data window is the piece's window
 //! inside the full image (the display window), all channels 32-bit unsigned, ZIP:
@@ -27,7 +28,7 @@
 //! the bundles' manifests, the settings); the merge refuses pieces whose keys, settings or tool
 //! differ, and pieces that overlap or leave a gap.
 
-use crate::exact::Exact;
+use crate::exact::{Exact, BLOCK};
 use crate::film::{Film, PixelAcc};
 use clothc_bundle::limits::{
     check_exr_headers, check_memory, read_limited, ExrLimits, MAX_IMAGE_FILE_BYTES, MAX_IMAGE_SIDE,
@@ -289,11 +290,12 @@ impl Piece {
         let w = &header.window;
         w.check(header.width, header.height)
             .map_err(|e| format!("the piece header is inconsistent: {e}"))?;
-        if header.spp == 0 || header.samples.0 >= header.samples.1 || header.samples.1 > header.spp
-        {
+        let (a, b) = header.samples;
+        let off_block = !a.is_multiple_of(BLOCK) || (!b.is_multiple_of(BLOCK) && b != header.spp);
+        if header.spp == 0 || a >= b || b > header.spp || off_block {
             return Err(format!(
-                "the piece header is inconsistent: samples {}..{} of {} spp",
-                header.samples.0, header.samples.1, header.spp
+                "the piece header is inconsistent: samples {a}..{b} of {} spp (a piece starts and ends on a multiple of {BLOCK}, or ends at the spp)",
+                header.spp
             ));
         }
         let pos = hdr.own_attributes.layer_position;

@@ -10,7 +10,8 @@
 
 use crate::camera::Camera;
 use crate::error::{Error, Result};
-use crate::film::{Film, PixelAcc};
+use crate::exact::BLOCK;
+use crate::film::{BlockAcc, Film, PixelAcc};
 use crate::integrator::{radiance, RayStats};
 use crate::piece::{Piece, PieceHeader, Window, PIECE_FORMAT, TOOL};
 use crate::sampler::Sampler;
@@ -107,13 +108,15 @@ struct Tile {
     w: u32,
     h: u32,
     px: Vec<PixelAcc>,
+    /// Each pixel's sums of its current block of samples.
+    block: Vec<BlockAcc>,
     rays: RayStats,
     nonfinite: u64,
 }
 
 /// Adds a finite sample to its pixel; counts and drops a non-finite one.
 #[inline]
-fn accumulate(acc: &mut PixelAcc, c: crate::math::Rgb, nonfinite: &mut u64) {
+fn accumulate(acc: &mut BlockAcc, c: crate::math::Rgb, nonfinite: &mut u64) {
     if c.is_finite() {
         acc.add(c);
     } else {
@@ -128,6 +131,8 @@ struct TileJob<'a> {
     seed: u32,
     s0: u32,
     s1: u32,
+    /// The end of the render's sample range (where the last block ends).
+    last: u32,
 }
 
 /// Renders one round of a tile into its buffer, with the whole path tracer inlined into
@@ -138,7 +143,8 @@ fn render_tile(job: &TileJob, t: &mut Tile) {
     for ty in 0..t.h {
         for tx in 0..t.w {
             let (px, py) = (t.x0 + tx, t.y0 + ty);
-            let acc = &mut t.px[(ty * t.w + tx) as usize];
+            let i = (ty * t.w + tx) as usize;
+            let (acc, block) = (&mut t.px[i], &mut t.block[i]);
             let pixel = Sampler::new(px, py, job.s0, job.seed);
             for si in job.s0..job.s1 {
                 let mut smp = pixel.with_index(si);
@@ -152,7 +158,11 @@ fn render_tile(job: &TileJob, t: &mut Tile) {
                 };
                 let ray = camera.ray(px as f32 + j[0], py as f32 + j[1], lens);
                 let c = radiance(scene, ray, camera.pixel_spread, &mut smp, &mut t.rays);
-                accumulate(acc, c, &mut t.nonfinite);
+                accumulate(block, c, &mut t.nonfinite);
+                if (si + 1).is_multiple_of(BLOCK) || si + 1 == job.last {
+                    acc.add_block(block);
+                    *block = BlockAcc::default();
+                }
             }
         }
     }
@@ -226,6 +236,15 @@ pub fn render(scene: &Scene, opts: &RenderOptions) -> Result<RenderOutput> {
             ),
         });
     }
+    if !first.is_multiple_of(BLOCK) || (!last.is_multiple_of(BLOCK) && last != settings.spp) {
+        return Err(Error::Option {
+            option: "samples",
+            msg: format!(
+                "{first}..{last}: a piece starts and ends on a multiple of {BLOCK} samples (or ends at the spp, {}), so that its sums merge exactly (crate::exact)",
+                settings.spp
+            ),
+        });
+    }
     let (w, h) = (win.w, win.h);
     let mut tiles: Vec<Tile> = Vec::new();
     for y0 in (win.y..win.y + h).step_by(TILE as usize) {
@@ -237,6 +256,7 @@ pub fn render(scene: &Scene, opts: &RenderOptions) -> Result<RenderOutput> {
                 w: tw,
                 h: th,
                 px: vec![PixelAcc::default(); (tw * th) as usize],
+                block: vec![BlockAcc::default(); (tw * th) as usize],
                 rays: RayStats::default(),
                 nonfinite: 0,
             });
@@ -282,6 +302,7 @@ pub fn render(scene: &Scene, opts: &RenderOptions) -> Result<RenderOutput> {
                     seed: settings.seed,
                     s0,
                     s1,
+                    last,
                 };
                 render_tile(&job, t);
                 bar.inc((t.w * t.h * (s1 - s0)) as u64);
@@ -296,7 +317,11 @@ pub fn render(scene: &Scene, opts: &RenderOptions) -> Result<RenderOutput> {
     let mut film = Film::new(w, h);
     let mut rays = RayStats::default();
     let mut nonfinite = 0;
-    for t in &tiles {
+    for t in tiles.iter_mut() {
+        // A cancelled render leaves blocks part-way: their samples count too.
+        for (acc, b) in t.px.iter_mut().zip(&t.block) {
+            acc.add_block(b);
+        }
         for ty in 0..t.h {
             let row = ((t.y0 - win.y + ty) * w + t.x0 - win.x) as usize;
             film.pixels[row..row + t.w as usize]
@@ -335,11 +360,13 @@ mod tests {
 
     #[test]
     fn non_finite_samples_are_counted_not_written() {
-        let mut acc = PixelAcc::default();
+        let mut block = BlockAcc::default();
         let mut bad = 0;
-        accumulate(&mut acc, Rgb::new(1.0, f32::NAN, 0.0), &mut bad);
-        accumulate(&mut acc, Rgb::splat(f32::INFINITY), &mut bad);
-        accumulate(&mut acc, Rgb::splat(2.0), &mut bad);
+        accumulate(&mut block, Rgb::new(1.0, f32::NAN, 0.0), &mut bad);
+        accumulate(&mut block, Rgb::splat(f32::INFINITY), &mut bad);
+        accumulate(&mut block, Rgb::splat(2.0), &mut bad);
+        let mut acc = PixelAcc::default();
+        acc.add_block(&block);
         assert_eq!((bad, acc.n), (2, 1));
         assert_eq!(acc.mean(), Rgb::splat(2.0));
     }

@@ -10,7 +10,7 @@ use std::path::Path;
 // so the sums hold many different values.
 const SCENE: &str = r#"Scene(
     camera: (from: (0, 1, 4), to: (0, 0.3, 0), fov: 40, fov_axis: X),
-    film: (width: 37, height: 23, spp: 12, variance: true),
+    film: (width: 37, height: 23, spp: 28, variance: true),
     materials: {
         "m": Diffuse(albedo: Rgb(0.6, 0.5, 0.4)),
         "t": DiffuseTransmitter(reflectance: Rgb(0.3, 0.4, 0.5), transmittance: Rgb(0.4, 0.3, 0.2)),
@@ -70,9 +70,9 @@ fn any_split_merges_to_the_single_process_bytes() {
         (
             "by samples",
             vec![
-                part(&s, Some((0, 5)), None, 1),
-                part(&s, Some((5, 6)), None, 2),
-                part(&s, Some((6, 12)), None, 2),
+                part(&s, Some((0, 8)), None, 1),
+                part(&s, Some((8, 16)), None, 2),
+                part(&s, Some((16, 28)), None, 2),
             ],
         ),
         (
@@ -86,9 +86,9 @@ fn any_split_merges_to_the_single_process_bytes() {
         (
             "both, merged out of order",
             vec![
-                part(&s, Some((7, 12)), w(0, 0, 37, 11), 2),
-                part(&s, Some((0, 12)), w(0, 11, 37, 12), 1),
-                part(&s, Some((0, 7)), w(0, 0, 37, 11), 2),
+                part(&s, Some((16, 28)), w(0, 0, 37, 11), 2),
+                part(&s, Some((0, 28)), w(0, 11, 37, 12), 1),
+                part(&s, Some((0, 16)), w(0, 0, 37, 11), 2),
             ],
         ),
     ];
@@ -106,7 +106,7 @@ fn pieces_round_trip_through_their_files() {
     let dir = tempfile::tempdir().unwrap();
     let p = part(
         &s,
-        Some((2, 9)),
+        Some((8, 24)),
         Some(Window {
             x: 3,
             y: 4,
@@ -125,8 +125,8 @@ fn pieces_round_trip_through_their_files() {
 #[test]
 fn a_merge_refuses_pieces_that_do_not_tile_the_render() {
     let s = scene();
-    let a = part(&s, Some((0, 6)), None, 2);
-    let b = part(&s, Some((6, 12)), None, 2);
+    let a = part(&s, Some((0, 16)), None, 2);
+    let b = part(&s, Some((16, 28)), None, 2);
     let named = |v: Vec<(&str, &Piece)>| -> Vec<(String, Piece)> {
         v.into_iter()
             .map(|(n, p)| (n.to_string(), p.clone()))
@@ -135,19 +135,19 @@ fn a_merge_refuses_pieces_that_do_not_tile_the_render() {
     let err = |v| merge(&named(v)).unwrap_err();
 
     let e = err(vec![("a.exr", &a)]);
-    assert!(e.contains("gap") && e.contains("samples 6..12"), "{e}");
+    assert!(e.contains("gap") && e.contains("samples 16..28"), "{e}");
     let e = err(vec![("a.exr", &a), ("b.exr", &b), ("a2.exr", &a)]);
     assert!(
-        e.contains("a.exr and a2.exr overlap") && e.contains("0..6"),
+        e.contains("a.exr and a2.exr overlap") && e.contains("0..16"),
         "{e}"
     );
-    let c = part(&s, Some((5, 12)), None, 2);
+    let c = part(&s, Some((8, 28)), None, 2);
     let e = err(vec![("a.exr", &a), ("c.exr", &c)]);
-    assert!(e.contains("overlap") && e.contains("5..6"), "{e}");
+    assert!(e.contains("overlap") && e.contains("8..16"), "{e}");
     // A window missing.
     let t = part(
         &s,
-        Some((0, 12)),
+        Some((0, 28)),
         Some(Window {
             x: 0,
             y: 0,
@@ -157,7 +157,7 @@ fn a_merge_refuses_pieces_that_do_not_tile_the_render() {
         2,
     );
     let e = err(vec![("t.exr", &t)]);
-    assert!(e.contains("pixel (0, 20)") && e.contains("0..12"), "{e}");
+    assert!(e.contains("pixel (0, 20)") && e.contains("0..28"), "{e}");
     // Another scene, other settings, another tool.
     let mut other = b.clone();
     other.header.key = "other".into();
@@ -180,7 +180,7 @@ fn a_merge_refuses_pieces_that_do_not_tile_the_render() {
 fn bad_piece_files_are_refused_with_the_reason() {
     let s = scene();
     let dir = tempfile::tempdir().unwrap();
-    let p = part(&s, Some((0, 4)), None, 2);
+    let p = part(&s, Some((0, 8)), None, 2);
     let path = dir.path().join("p.exr");
     p.write(&path).unwrap();
     let bytes = std::fs::read(&path).unwrap();
@@ -229,10 +229,15 @@ fn bad_ranges_and_windows_are_errors_naming_the_option() {
         .unwrap_err()
         .to_string()
     };
-    let e = go(Some((4, 20)), None);
-    assert!(e.contains("samples") && e.contains("0..12"), "{e}");
-    let e = go(Some((4, 4)), None);
+    let e = go(Some((8, 40)), None);
+    assert!(e.contains("samples") && e.contains("0..28"), "{e}");
+    let e = go(Some((8, 8)), None);
     assert!(e.contains("samples"), "{e}");
+    // Off the blocks of 8: the sums would not merge exactly.
+    let e = go(Some((3, 8)), None);
+    assert!(e.contains("multiple of 8"), "{e}");
+    let e = go(Some((0, 12)), None);
+    assert!(e.contains("multiple of 8"), "{e}");
     let e = go(
         None,
         Some(Window {
