@@ -117,6 +117,32 @@ fn pieces_of_a_pipeline_merge_to_the_run_bytes() {
 }
 
 #[test]
+fn pieces_of_a_pipeline_with_several_models_merge_per_model() {
+    let t = tempfile::tempdir().unwrap();
+    let d = t.path();
+    setup(d);
+    let two = |out: &str| {
+        pipeline(out, "cache").replace("    output:", "    models: [Clothc, Irawan],\n    output:")
+    };
+    std::fs::write(d.join("a.ron"), two("a-out")).unwrap();
+    std::fs::write(d.join("b.ron"), two("b-out")).unwrap();
+    ok(clothc(d, &["run", "a.ron", "--threads", "2"]));
+    for k in 0..2 {
+        let s = ok(clothc(d, &["run", "b.ron", "--piece", &format!("{k}/2")]));
+        assert!(s.contains(&format!("render irawan: piece {k} of 2")), "{s}");
+    }
+    ok(clothc(d, &["run", "b.ron", "--merge-pieces", "2"]));
+    for m in ["clothc", "irawan"] {
+        let f = format!("{m}/image.exr");
+        assert!(
+            std::fs::read(d.join("a-out").join(&f)).unwrap()
+                == std::fs::read(d.join("b-out").join(&f)).unwrap(),
+            "{m}: the merged image differs"
+        );
+    }
+}
+
+#[test]
 fn farm_dry_run_and_bad_input() {
     let t = tempfile::tempdir().unwrap();
     let d = t.path();
