@@ -3,10 +3,12 @@
 //! left behind, so no temporary leftover is ever taken for a result. And Ctrl-C (SIGINT)
 //! during the render writes the documented partial image (docs/robustness.md).
 //!
-//! The kill moments are spread evenly over each stage's window in a clean run (compile,
-//! precompute, render: from one cache entry's appearance to the next, watched in the clean
-//! run), `CLOTHC_KILL_TRIALS` per stage (default 8, CI's reduced size; the figures in
-//! docs/robustness.md are from 20).
+//! The kill moments are spread over each stage's window in a watched clean run (compile,
+//! precompute, render: from one cache entry's appearance to the next) and over each cache
+//! entry's write (from its temporary directory's appearance to the entry's), timed from the
+//! same event in the killed run; at least `CLOTHC_KILL_TRIALS` kills must land in each stage
+//! and in entry writes (default 8, CI's reduced size; the figures in docs/robustness.md are
+//! from 20). See `killed_at_any_moment_then_rerun_gives_the_clean_bytes`.
 
 use std::path::Path;
 use std::process::{Child, Command, Stdio};
@@ -78,90 +80,365 @@ fn trials() -> usize {
         .ok()
         .and_then(|v| v.parse().ok())
         .unwrap_or(8)
+        .max(1)
 }
 
-/// Which stage a killed run had reached: by what its cache and output held afterwards.
-fn reached(dir: &Path) -> usize {
-    let has = |sub: &str, ext: &str| {
-        std::fs::read_dir(dir.join("cache").join(sub))
-            .map(|rd| {
-                rd.flatten()
-                    .any(|e| e.file_name().to_string_lossy().ends_with(ext))
-            })
-            .unwrap_or(false)
-    };
-    if !has("compile", ".bundle") {
-        0
-    } else if !has("precompute", ".pre") {
-        1
-    } else {
-        2
+/// The cache's stage directories, with the extension of their entries.
+const ENTRIES: [(&str, &str); 2] = [("compile", ".bundle"), ("precompute", ".pre")];
+
+fn names_in(dir: &Path) -> Vec<String> {
+    std::fs::read_dir(dir)
+        .map(|rd| {
+            rd.flatten()
+                .map(|e| e.file_name().to_string_lossy().to_string())
+                .collect()
+        })
+        .unwrap_or_default()
+}
+
+/// A bundle writer's temporary directory: `.NAME.tmp-PID` (`write_dir_atomically`).
+fn is_tmp_dir(name: &str) -> bool {
+    name.starts_with('.') && name.contains(".tmp-")
+}
+
+/// What the cache held, per stage (compile, precompute): whether its entry exists, and the
+/// bundle writers' temporary directories there.
+type CacheState = [(bool, Vec<String>); 2];
+
+fn cache_state(dir: &Path) -> CacheState {
+    ENTRIES.map(|(sub, ext)| {
+        let names = names_in(&dir.join("cache").join(sub));
+        (
+            names
+                .iter()
+                .any(|n| !n.starts_with('.') && n.ends_with(ext)),
+            names.into_iter().filter(|n| is_tmp_dir(n)).collect(),
+        )
+    })
+}
+
+/// Which stage a killed run had reached, by what its cache held afterwards: 0 the compile
+/// (no compile entry), 1 the precompute (no precompute entry), 2 the render.
+fn stage_of(state: &CacheState) -> usize {
+    match state {
+        [(false, _), _] => 0,
+        [_, (false, _)] => 1,
+        _ => 2,
     }
 }
 
-#[test]
-fn killed_at_any_moment_then_rerun_gives_the_clean_bytes() {
-    // A clean run, watched: when its compile and precompute entries appear.
-    let clean = tempfile::tempdir().unwrap();
-    setup(clean.path());
+/// A clean run watched, polled every 0.5 ms: when (seconds from its start) each entry's
+/// temporary directory and the entry itself first appeared (compile, precompute), and when
+/// the run ended.
+struct Watched {
+    tmp: [Option<f64>; 2],
+    entry: [Option<f64>; 2],
+    total: f64,
+}
+
+fn watch(dir: &Path) -> Watched {
     let t0 = Instant::now();
-    let mut c = spawn(clean.path());
-    let mut done = [None::<f64>; 2];
+    let mut c = spawn(dir);
+    let mut w = Watched {
+        tmp: [None; 2],
+        entry: [None; 2],
+        total: 0.0,
+    };
     while c.try_wait().unwrap().is_none() {
-        let r = reached(clean.path());
-        for (k, d) in done.iter_mut().enumerate() {
-            if r > k && d.is_none() {
-                *d = Some(t0.elapsed().as_secs_f64());
+        let now = t0.elapsed().as_secs_f64();
+        for (k, (has, tmps)) in cache_state(dir).iter().enumerate() {
+            if !tmps.is_empty() {
+                w.tmp[k].get_or_insert(now);
+            }
+            if *has {
+                w.entry[k].get_or_insert(now);
             }
         }
-        std::thread::sleep(Duration::from_millis(2));
+        std::thread::sleep(Duration::from_micros(500));
     }
-    let total = t0.elapsed().as_secs_f64();
+    w.total = t0.elapsed().as_secs_f64();
     let (ok, out) = output(c);
     assert!(ok, "{out}");
+    w
+}
+
+/// What a kill is timed from, in the killed run itself (watched every 0.2 ms).
+#[derive(Clone, Copy, Debug)]
+enum From {
+    /// The process's start.
+    Start,
+    /// The appearance of its temporary directory for entry 0 (compile) or 1 (precompute).
+    Tmp(usize),
+    /// The appearance of entry 0 or 1.
+    Entry(usize),
+}
+
+/// What a run killed (SIGKILL) left behind.
+struct Killed {
+    /// The kill's moment, in seconds from the start.
+    at: f64,
+    pid: u32,
+    /// False when the run had ended before the kill came.
+    killed: bool,
+    cache: CacheState,
+}
+
+impl Killed {
+    /// Which entries (compile, precompute) the killed process was writing: its own
+    /// temporary directory is still there.
+    fn mid_write(&self) -> [bool; 2] {
+        let mine = format!(".tmp-{}", self.pid);
+        [0, 1].map(|k| self.cache[k].1.iter().any(|n| n.ends_with(&mine)))
+    }
+}
+
+/// A run killed `delay` seconds after `from` (at once where `from` cannot come any more: the
+/// run ended, or the entry whose temporary directory was awaited appeared first).
+fn kill_after(dir: &Path, from: From, delay: f64) -> Killed {
+    use std::os::unix::process::ExitStatusExt;
+    setup(dir);
+    let t0 = Instant::now();
+    let mut c = spawn(dir);
+    let pid = c.id();
+    let mine = format!(".tmp-{pid}");
+    let mut delay = delay;
+    while c.try_wait().unwrap().is_none() {
+        let s = cache_state(dir);
+        match from {
+            From::Start => break,
+            From::Entry(e) if s[e].0 => break,
+            From::Tmp(e) if s[e].1.iter().any(|n| n.ends_with(&mine)) => break,
+            From::Tmp(e) if s[e].0 => {
+                delay = 0.0;
+                break;
+            }
+            _ => std::thread::sleep(Duration::from_micros(200)),
+        }
+    }
+    std::thread::sleep(Duration::from_secs_f64(delay.max(0.0)));
+    let at = t0.elapsed().as_secs_f64();
+    let _ = c.kill(); // SIGKILL
+    let status = c.wait().unwrap();
+    Killed {
+        at,
+        pid,
+        killed: status.signal() == Some(9),
+        cache: cache_state(dir),
+    }
+}
+
+/// The atomic file writes' temporaries (`.clothc-*.tmp`, `film::write_atomic`) anywhere under
+/// `dir`: a killed process leaves them, under names nothing reads.
+fn temp_files(dir: &Path, under: &str, found: &mut Vec<String>) {
+    for n in names_in(dir) {
+        let p = dir.join(&n);
+        let rel = format!("{under}{n}");
+        if p.is_dir() {
+            temp_files(&p, &format!("{rel}/"), found);
+        } else if n.starts_with(".clothc-") && n.ends_with(".tmp") {
+            found.push(rel);
+        }
+    }
+}
+
+/// The rerun after a kill: it succeeds, its image holds the clean run's bytes, and no bundle
+/// writer's temporary directory is left in the cache (the rerun's writers remove those of
+/// dead processes). Returns the `.clothc-*.tmp` files left under `dir`.
+fn rerun_gives_the_clean_bytes(dir: &Path, want: &[u8], what: &str, k: &Killed) -> Vec<String> {
+    let left = format!(
+        "the run was {} at {:.4} s (pid {}); its cache held (entry there?, temporary directories) compile {:?}, precompute {:?}",
+        if k.killed { "killed" } else { "over before the kill" },
+        k.at,
+        k.pid,
+        k.cache[0],
+        k.cache[1]
+    );
+    let (ok, out) = output(spawn(dir));
+    assert!(ok, "{what}: the rerun failed; {left}:\n{out}");
+    let got = std::fs::read(dir.join("out/image.exr")).unwrap();
+    assert!(
+        got == want,
+        "{what}: the rerun's image differs from a clean run's; {left}"
+    );
+    let after = cache_state(dir);
+    assert!(
+        after.iter().all(|(_, t)| t.is_empty()),
+        "{what}: temporary directories left after the rerun: {after:?}; {left}"
+    );
+    // The rerun's file writes remove the temporaries of dead writers in the directories they
+    // write (`film::write_atomic`).
+    let mut found = Vec::new();
+    temp_files(dir, "", &mut found);
+    assert!(
+        found.is_empty(),
+        "{what}: temporary files left after the rerun: {found:?}; {left}"
+    );
+    found
+}
+
+/// The stage trials' tally, per stage (compile, precompute, render): kills landed there, kills
+/// aimed there, and the scale of its window in the watched run (as the misses suggest); kills
+/// after the run's end, and kills that left the killed process's temporary directory.
+#[derive(Default)]
+struct Stages {
+    hits: [usize; 3],
+    aimed: [usize; 3],
+    scale: [f64; 3],
+    ended: usize,
+    mid_write: usize,
+}
+
+/// The fractional part of `0.5 + j φ`: moments spread across a window, none repeated.
+fn spread(j: usize) -> f64 {
+    (0.5 + j as f64 * 0.618_033_988_749_895).fract()
+}
+
+/// The kill trials, `CLOTHC_KILL_TRIALS` = N (default 8, CI's reduced size; the figures in
+/// docs/robustness.md are from 20). Each kill is timed from an event in the killed run
+/// itself, so that a run slower or faster than the watched one (the load varies) is still
+/// hit where it was aimed.
+///
+/// Stages: N moments spread evenly over each stage's window in a watched clean run (the
+/// compile's from the start, the precompute's from the compile entry's appearance, the
+/// render's from the precompute entry's to the end), each kill counted for the stage the
+/// killed run had reached (by what its cache held); then, for a stage with fewer than N,
+/// more moments across its window, the window shortened when kills landed later or after
+/// the run's end (lengthened when earlier), at most 4N aimed at a stage.
+///
+/// Entry writes: moments across each entry's write window in the watched run (from its
+/// temporary directory's appearance to the entry's), from the killed process's own
+/// temporary directory's appearance (the window shortened when a kill came after the entry
+/// was in place), counted only where that directory was left (it died mid-write): at least
+/// N/2 (rounded up) per entry (compile, precompute), at most 5N tries per entry.
+///
+/// After every kill, a rerun: it succeeds with the clean run's image bytes and leaves no
+/// temporary directory in the cache.
+#[test]
+fn killed_at_any_moment_then_rerun_gives_the_clean_bytes() {
+    let t_start = Instant::now();
+    let clean = tempfile::tempdir().unwrap();
+    setup(clean.path());
+    let w = watch(clean.path());
     let want = std::fs::read(clean.path().join("out/image.exr")).unwrap();
     let (tc, tp) = (
-        done[0].expect("the compile entry appeared"),
-        done[1].expect("the precompute entry appeared"),
+        w.entry[0].expect("the compile entry appeared"),
+        w.entry[1].expect("the precompute entry appeared"),
     );
-    // Each stage's window: from the previous entry's appearance to its own (the render's
-    // to the end); the start-up belongs to the compile's.
-    let windows = [(0.0, tc), (tc, tp), (tp, total)];
     let n = trials();
-    let mut hits = [0usize; 3];
-    for (stage, &(a, b)) in windows.iter().enumerate() {
-        for k in 0..n {
-            let at = a + (b - a) * (k as f64 + 0.5) / n as f64;
-            let t = tempfile::tempdir().unwrap();
-            let d = t.path();
-            setup(d);
-            let mut c = spawn(d);
-            std::thread::sleep(Duration::from_secs_f64(at));
-            let _ = c.kill(); // SIGKILL
-            let _ = c.wait();
-            hits[reached(d).min(2)] += 1;
-            let (ok, out) = output(spawn(d));
-            assert!(
-                ok,
-                "stage {stage}, kill at {at:.3} s: the rerun failed:\n{out}"
+    let mut temp_left = std::collections::BTreeMap::<String, usize>::new();
+    let mut trial = |what: &str, from: From, delay: f64| -> Killed {
+        let t = tempfile::tempdir().unwrap();
+        let k = kill_after(t.path(), from, delay);
+        for f in rerun_gives_the_clean_bytes(t.path(), &want, what, &k) {
+            let parent = f.rsplit_once('/').map_or("", |(p, _)| p).to_string();
+            *temp_left.entry(parent).or_default() += 1;
+        }
+        k
+    };
+
+    // The stages.
+    let windows = [
+        (From::Start, tc),
+        (From::Entry(0), tp - tc),
+        (From::Entry(1), w.total - tp),
+    ];
+    let mut st = Stages {
+        scale: [1.0; 3],
+        ..Stages::default()
+    };
+    let mut stage_trial = |st: &mut Stages, s: usize, u: f64| {
+        let (from, width) = windows[s];
+        let delay = st.scale[s] * width * u;
+        let what = format!("stage {s}, {:.1} ms after {from:?}", 1e3 * delay);
+        let k = trial(&what, from, delay);
+        st.aimed[s] += 1;
+        let landed = k.killed.then(|| stage_of(&k.cache));
+        match landed {
+            Some(l) => st.hits[l] += 1,
+            None => st.ended += 1,
+        }
+        st.mid_write += k.mid_write().iter().filter(|&&m| m).count();
+        match landed {
+            Some(l) if l < s => st.scale[s] *= 1.15,
+            Some(l) if l == s => {}
+            _ => st.scale[s] /= 1.15,
+        }
+    };
+    for s in 0..3 {
+        for j in 0..n {
+            stage_trial(&mut st, s, (j as f64 + 0.5) / n as f64);
+        }
+    }
+    for s in 0..3 {
+        let mut j = 0;
+        while st.hits[s] < n && st.aimed[s] < 4 * n {
+            stage_trial(&mut st, s, spread(j));
+            j += 1;
+        }
+    }
+    let Stages {
+        hits,
+        aimed,
+        ended,
+        mid_write: stage_kills_mid_write,
+        ..
+    } = st;
+    assert!(
+        hits.iter().all(|&h| h >= n),
+        "fewer than {n} kills landed in a stage: {hits:?} (compile, precompute, render) of {aimed:?} aimed at them, {ended} after the run's end"
+    );
+
+    // The entry writes.
+    let widths = [0, 1].map(|e| {
+        let b = w.entry[e].unwrap();
+        b - w.tmp[e].unwrap_or(b).min(b)
+    });
+    let per = n.div_ceil(2);
+    let mut mid = [0usize; 2];
+    let mut tried = [0usize; 2];
+    let mut scale = [1.0f64; 2];
+    for e in 0..2 {
+        let mut j = 0;
+        while mid[e] < per && tried[e] < 5 * n {
+            let delay = scale[e] * widths[e].max(0.001) * spread(j);
+            j += 1;
+            tried[e] += 1;
+            let what = format!(
+                "{:.2} ms into the {} entry's write",
+                1e3 * delay,
+                ENTRIES[e].0
             );
-            let got = std::fs::read(d.join("out/image.exr")).unwrap();
-            assert!(
-                got == want,
-                "stage {stage}, kill at {at:.3} s: the rerun's image differs from a clean run's"
-            );
+            let k = trial(&what, From::Tmp(e), delay);
+            for (h, &m) in mid.iter_mut().zip(&k.mid_write()) {
+                *h += usize::from(k.killed && m);
+            }
+            // Too late (the entry was in place, or the run over): this run wrote faster.
+            if !k.killed || k.cache[e].0 {
+                scale[e] /= 1.15;
+            }
         }
     }
     println!(
-        "{} kills over {total:.2} s: before the compile entry {}, before the precompute entry {}, after both {}",
-        3 * n,
+        "kill -9, N = {n}, clean run {:.2} s: {} stage kills, landed in the compile {}, the precompute {}, the render {} ({} after the run's end, {} mid-write); {} kills in entry writes (windows {:.1} ms compile, {:.1} ms precompute), {} died mid-write (compile entry {}, precompute entry {}); every rerun gave the clean bytes and left no temporary directory (`.clothc-*.tmp` files left, never read: {:?}); {:.0} s",
+        w.total,
+        aimed.iter().sum::<usize>(),
         hits[0],
         hits[1],
-        hits[2]
+        hits[2],
+        ended,
+        stage_kills_mid_write,
+        tried[0] + tried[1],
+        1e3 * widths[0],
+        1e3 * widths[1],
+        mid[0] + mid[1],
+        mid[0],
+        mid[1],
+        temp_left,
+        t_start.elapsed().as_secs_f64()
     );
     assert!(
-        hits.iter().all(|&h| h > 0),
-        "a stage was never interrupted: {hits:?}"
+        mid.iter().all(|&m| m >= per),
+        "fewer than {per} kills per entry died mid-write: {mid:?} (compile, precompute) of {tried:?} tried"
     );
 }
 

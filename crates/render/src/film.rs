@@ -215,8 +215,10 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
         _ => Path::new("."),
     };
     std::fs::create_dir_all(dir).map_err(|e| err(e.to_string()))?;
+    remove_dead_temporaries(dir);
+    let prefix = format!(".clothc-{}-", std::process::id());
     let mut b = tempfile::Builder::new();
-    b.prefix(".clothc-").suffix(".tmp");
+    b.prefix(&prefix).suffix(".tmp");
     // tempfile's default 0600 is right for secrets, not for images.
     #[cfg(unix)]
     {
@@ -228,6 +230,33 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
     tmp.as_file().sync_all().map_err(|e| err(e.to_string()))?;
     tmp.persist(path).map_err(|e| err(e.error.to_string()))?;
     Ok(())
+}
+
+/// Removes `.clothc-PID-*.tmp` files that writers killed mid-write left in `dir` (Linux: their
+/// process is gone; elsewhere nothing is removed). Nothing ever reads them; this keeps them
+/// from piling up.
+fn remove_dead_temporaries(dir: &Path) {
+    if !Path::new("/proc/self").exists() {
+        return;
+    }
+    let Ok(entries) = std::fs::read_dir(dir) else {
+        return;
+    };
+    for e in entries.flatten() {
+        let name = e.file_name().to_string_lossy().to_string();
+        let Some(rest) = name.strip_prefix(".clothc-") else {
+            continue;
+        };
+        if !name.ends_with(".tmp") {
+            continue;
+        }
+        let Some(pid) = rest.split('-').next().and_then(|p| p.parse::<u32>().ok()) else {
+            continue;
+        };
+        if pid != std::process::id() && !Path::new(&format!("/proc/{pid}")).exists() {
+            let _ = std::fs::remove_file(e.path());
+        }
+    }
 }
 
 /// A linear value as an 8-bit sRGB code (clamped to `[0, 1]` first).
@@ -321,5 +350,25 @@ mod tests {
             })
             .collect();
         assert!(leftovers.is_empty());
+    }
+
+    #[test]
+    fn a_write_removes_the_temporaries_of_dead_writers_only() {
+        let dir = tempfile::tempdir().unwrap();
+        // No process has pid 4194305 (above Linux's pid_max limit 2^22).
+        let dead = dir.path().join(".clothc-4194305-abc.tmp");
+        let alive = dir
+            .path()
+            .join(format!(".clothc-{}-xyz.tmp", std::process::id()));
+        let other = dir.path().join(".clothc-notapid.tmp");
+        for p in [&dead, &alive, &other] {
+            std::fs::write(p, b"x").unwrap();
+        }
+        write_atomic(&dir.path().join("a.txt"), b"hello").unwrap();
+        assert_eq!(std::fs::read(dir.path().join("a.txt")).unwrap(), b"hello");
+        if Path::new("/proc/self").exists() {
+            assert!(!dead.exists(), "a dead writer's temporary stayed");
+        }
+        assert!(alive.exists() && other.exists());
     }
 }
