@@ -61,6 +61,23 @@ impl EnvMap {
         self.image.texel(x, y) * self.scale
     }
 
+    /// `∫ L dω` over the sphere of the mean of the RGB channels: each texel's radiance
+    /// times the solid angle of its cell, `(2π/w)(π/h) sin θ`.
+    pub fn integral(&self) -> f32 {
+        let (w, h) = (self.image.width as usize, self.image.height as usize);
+        let cell = 2.0 * std::f64::consts::PI * std::f64::consts::PI / (w * h).max(1) as f64;
+        let mut sum = 0.0f64;
+        for y in 0..h {
+            let sin_t = (std::f64::consts::PI * (y as f64 + 0.5) / h as f64).sin();
+            let row: f64 = self.image.data[y * w..(y + 1) * w]
+                .iter()
+                .map(|c| ((c.x + c.y + c.z) as f64 / 3.0).max(0.0))
+                .sum();
+            sum += row * sin_t;
+        }
+        (sum * cell * self.scale as f64) as f32
+    }
+
     pub fn le(&self, w: Vec3) -> Rgb {
         self.lookup(Self::dir_to_uv(self.to_local * w))
     }

@@ -1,7 +1,9 @@
 //! Unidirectional path tracing with next-event estimation and multiple
 //! importance sampling (power heuristic), Russian roulette and a maximum depth.
 //!
-//! - At each scattering vertex one light is chosen uniformly and sampled (NEE);
+//! - At each scattering vertex one light is chosen (by power with a uniform floor,
+//!   [`crate::light_select`]; `integrator.light_selection: Uniform` picks each equally)
+//!   and sampled (NEE);
 //!   a BSDF sample continues the path. Where the continued path hits an area
 //!   light or escapes to the environment, the emission is weighted against the
 //!   light-sampling pdf of that direction, so both strategies count once.
@@ -250,12 +252,7 @@ pub fn radiance(
     st: &mut RayStats,
 ) -> Rgb {
     let cfg = &scene.settings;
-    let n_lights = scene.lights.len();
-    let sel_pdf = if n_lights > 0 {
-        1.0 / n_lights as f32
-    } else {
-        0.0
-    };
+    let select = &scene.light_select;
     let (mut o, mut d) = (ray.o, ray.d);
     let mut l = Rgb::ZERO;
     let mut beta = Rgb::ONE;
@@ -277,7 +274,7 @@ pub fn radiance(
                 let w = if specular {
                     1.0
                 } else {
-                    hit_weight(cfg.strategy, prev_pdf, env.env_pdf(d) * sel_pdf)
+                    hit_weight(cfg.strategy, prev_pdf, env.env_pdf(d) * select.pmf(ei))
                 };
                 l += beta * le * w;
             }
@@ -297,7 +294,7 @@ pub fn radiance(
                 let w = if specular {
                     1.0
                 } else {
-                    hit_weight(cfg.strategy, prev_pdf, pdf * sel_pdf)
+                    hit_weight(cfg.strategy, prev_pdf, pdf * select.pmf(li as usize))
                 };
                 l += beta * le * w;
             }
@@ -341,9 +338,9 @@ pub fn radiance(
         let wo = frame.to_local(wo_w);
 
         // Next-event estimation.
-        if n_lights > 0 {
+        if !select.is_empty() {
             let (ul0, ul1) = s.next_2d_deferred();
-            let idx = ((ul0 * n_lights as f32) as usize).min(n_lights - 1);
+            let (idx, sel_pdf) = select.sample(ul0).unwrap_or((0, 1.0));
             let light = &scene.lights[idx];
             // Delta lights never read their pair: skip computing it.
             let u = if light.reads_u() {

@@ -32,6 +32,7 @@ pub mod film;
 pub mod geometry;
 pub mod integrator;
 pub mod light;
+pub mod light_select;
 pub mod material;
 pub mod math;
 pub mod piece;

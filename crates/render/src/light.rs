@@ -187,6 +187,34 @@ fn smoothstep(a: f32, b: f32, x: f32) -> f32 {
 }
 
 impl Light {
+    /// The power the light emits, the mean of its RGB channels (W), for picking lights
+    /// ([`crate::light_select`]); an environment's is what falls on a disc of the scene's
+    /// bounding radius, `π r² ∫ L dω` (pbrt-v4's `Phi` of infinite lights).
+    pub fn power(&self, scene_radius: f32) -> f32 {
+        let mean = |c: Rgb| (c.x + c.y + c.z) / 3.0;
+        let disc = PI * scene_radius * scene_radius;
+        match self {
+            Light::Point { intensity, .. } => 4.0 * PI * mean(*intensity),
+            // The cone up to the middle of the falloff (pbrt-v4's SpotLight::Phi).
+            Light::Spot {
+                intensity,
+                cos_total,
+                cos_start,
+                ..
+            } => 2.0 * PI * mean(*intensity) * (1.0 - 0.5 * (cos_start + cos_total)),
+            Light::Area(a) => {
+                let sides = if a.two_sided { 2.0 } else { 1.0 };
+                PI * sides * a.area * mean(a.radiance)
+            }
+            Light::Sphere(sl) => {
+                let r = sl.sphere.radius;
+                PI * 4.0 * PI * r * r * mean(sl.radiance)
+            }
+            Light::Constant { radiance } => disc * 4.0 * PI * mean(*radiance),
+            Light::EnvMap(m) => disc * m.integral(),
+        }
+    }
+
     pub fn is_environment(&self) -> bool {
         matches!(self, Light::Constant { .. } | Light::EnvMap(_))
     }

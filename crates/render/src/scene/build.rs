@@ -12,6 +12,7 @@ use crate::error::Result;
 use crate::geometry::sheet::{Sheet, SheetShading, SheetTile};
 use crate::geometry::{shapes, Accel, Mesh, Sphere};
 use crate::light::{AreaLight, EnvMap, Light, SphereLight};
+use crate::light_select::LightSelect;
 use crate::material::Material;
 use crate::math::Rgb;
 use crate::texture::{RgbImage, Texture};
@@ -358,7 +359,13 @@ pub(super) fn build(
             rr_depth: integ.rr_depth,
             seed: integ.seed,
             strategy: integ.strategy,
+            light_selection: integ.light_selection,
         },
+        light_select: LightSelect::new(
+            &lights,
+            scene_radius(&meshes, &spheres, &sheets),
+            integ.light_selection,
+        ),
         accel,
         materials,
         material_names,
@@ -368,6 +375,36 @@ pub(super) fn build(
         has_pass_through,
         shadow_accels: split,
     })
+}
+
+/// The radius of the sphere around the scene's box (0 for an empty scene): the disc an
+/// environment's power falls on.
+fn scene_radius(meshes: &[(Mesh, u32)], spheres: &[(Sphere, u32)], sheets: &[(Sheet, u32)]) -> f32 {
+    let mut lo = Vec3::splat(f32::INFINITY);
+    let mut hi = Vec3::splat(f32::NEG_INFINITY);
+    let mut grow = |a: Vec3, b: Vec3| {
+        lo = lo.min(a);
+        hi = hi.max(b);
+    };
+    for (m, _) in meshes {
+        for p in &m.positions {
+            grow(*p, *p);
+        }
+    }
+    for (s, _) in spheres {
+        let b = s.aabb();
+        grow(b.min.into(), b.max.into());
+    }
+    for (s, _) in sheets {
+        let b = s.aabb();
+        grow(b.min.into(), b.max.into());
+    }
+    let r = 0.5 * (hi - lo).length();
+    if r.is_finite() {
+        r
+    } else {
+        0.0
+    }
 }
 
 /// The explicit geometry of a shape with an explicit cloth material: its rectangle, the

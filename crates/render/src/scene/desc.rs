@@ -115,6 +115,19 @@ pub struct IntegratorDesc {
     /// How light is found; anything but the default `Mis` is for tests.
     #[serde(default)]
     pub strategy: Strategy,
+    /// How next-event estimation picks a light: by power (default) or uniformly.
+    #[serde(default)]
+    pub light_selection: LightSelection,
+}
+
+/// How next-event estimation picks one of the scene's lights ([`crate::light_select`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Deserialize)]
+pub enum LightSelection {
+    /// By emitted power, with a tenth of the probability spread uniformly.
+    #[default]
+    Power,
+    /// Each light equally often (the choice before issue 18; for comparisons).
+    Uniform,
 }
 
 /// Which sampling strategies reach lights that have a density (area lights, environments).
@@ -145,6 +158,7 @@ impl Default for IntegratorDesc {
             rr_depth: default_rr_depth(),
             seed: 0,
             strategy: Strategy::Mis,
+            light_selection: LightSelection::Power,
         }
     }
 }

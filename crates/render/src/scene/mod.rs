@@ -51,6 +51,7 @@
 //!     camera: (from: (0, 1, 4), to: (0, 0.5, 0), fov: 40, fov_axis: X),
 //!     film: (width: 256, height: 256, spp: 64, exposure: 0, variance: true),
 //!     integrator: (max_depth: 8, rr_depth: 3, seed: 0), // strategy: Mis (Bsdf, Light: tests)
+//!                                        // light_selection: Power (or Uniform)
 //!     materials: {
 //!         "white": Diffuse(albedo: Rgb(0.8, 0.8, 0.8)),
 //!         "checker": Diffuse(albedo: Image(path: "checker.png", uv_scale: (8, 8))),
@@ -123,6 +124,7 @@ mod parts;
 
 pub use cloth_info::SidesSeen;
 pub use cloth_load::{ClothSource, ScenePreset};
+pub use desc::LightSelection;
 
 use crate::camera::Camera;
 use crate::error::{Error, Result};
@@ -147,6 +149,8 @@ pub struct Settings {
     pub seed: u32,
     /// MIS (default) or one strategy alone (tests).
     pub strategy: desc::Strategy,
+    /// How next-event estimation picks a light.
+    pub light_selection: desc::LightSelection,
 }
 
 /// What a scene triangle belongs to.
@@ -170,6 +174,8 @@ pub struct Scene {
     pub lights: Vec<Light>,
     /// Index of the environment light in `lights`, if any.
     pub env: Option<usize>,
+    /// The probability of next-event estimation picking each light.
+    pub light_select: crate::light_select::LightSelect,
     /// Whether any material can pass light straight through (shadow rays then
     /// look for the surfaces they cross instead of stopping at the first one).
     pub has_pass_through: bool,
