@@ -1,9 +1,9 @@
 //! Unidirectional path tracing with next-event estimation and multiple
 //! importance sampling (power heuristic), Russian roulette and a maximum depth.
 //!
-//! - At each scattering vertex one light is chosen (by power with a uniform floor,
-//!   [`crate::light_select`]; `integrator.light_selection: Uniform` picks each equally)
-//!   and sampled (NEE);
+//! - At each scattering vertex one light is chosen (by its estimated contribution there,
+//!   with a uniform floor: [`crate::light_select`]; `integrator.light_selection` can pick
+//!   by power or uniformly instead) and sampled (NEE);
 //!   a BSDF sample continues the path. Where the continued path hits an area
 //!   light or escapes to the environment, the emission is weighted against the
 //!   light-sampling pdf of that direction, so both strategies count once.
@@ -30,6 +30,7 @@
 use crate::camera::CameraRay;
 use crate::geometry::accel::SurfaceHit;
 use crate::light::Light;
+use crate::light_select::Pick;
 use crate::material::{Bsdf, Material, ShadingContext};
 use crate::math::{offset_origin_by, power_heuristic, Frame, Rgb};
 use crate::sampler::Sampler;
@@ -253,6 +254,9 @@ pub fn radiance(
 ) -> Rgb {
     let cfg = &scene.settings;
     let select = &scene.light_select;
+    // The light selection at the last scattering vertex, for the MIS weight of the
+    // emission its BSDF sample finds.
+    let mut pick = Pick::GLOBAL;
     let (mut o, mut d) = (ray.o, ray.d);
     let mut l = Rgb::ZERO;
     let mut beta = Rgb::ONE;
@@ -274,7 +278,11 @@ pub fn radiance(
                 let w = if specular {
                     1.0
                 } else {
-                    hit_weight(cfg.strategy, prev_pdf, env.env_pdf(d) * select.pmf(ei))
+                    hit_weight(
+                        cfg.strategy,
+                        prev_pdf,
+                        env.env_pdf(d) * select.pmf(&pick, ei),
+                    )
                 };
                 l += beta * le * w;
             }
@@ -294,7 +302,7 @@ pub fn radiance(
                 let w = if specular {
                     1.0
                 } else {
-                    hit_weight(cfg.strategy, prev_pdf, pdf * select.pmf(li as usize))
+                    hit_weight(cfg.strategy, prev_pdf, pdf * select.pmf(&pick, li as usize))
                 };
                 l += beta * le * w;
             }
@@ -339,8 +347,9 @@ pub fn radiance(
 
         // Next-event estimation.
         if !select.is_empty() {
+            pick = select.at(h.p);
             let (ul0, ul1) = s.next_2d_deferred();
-            let (idx, sel_pdf) = select.sample(ul0).unwrap_or((0, 1.0));
+            let (idx, sel_pdf) = select.sample(&pick, ul0).unwrap_or((0, 1.0));
             let light = &scene.lights[idx];
             // Delta lights never read their pair: skip computing it.
             let u = if light.reads_u() {

@@ -1,12 +1,12 @@
-//! Picking lights by power (`crate::light_select`): unbiased and less noisy.
+//! Picking lights by contribution or power (`crate::light_select`): unbiased, less noisy.
 //!
 //! - A scene with every kind of light (a bright small sphere, a dim rectangle, a point, a
 //!   spot and a constant environment) renders the same within noise whether next-event
-//!   estimation picks lights by power or uniformly, and with MIS, BSDF sampling only and
-//!   light sampling only under power selection (the MIS weights use the same per-light
-//!   probability as the sampling).
-//! - On a bright bulb beside a dim environment (the lamp figures' lights), power selection
-//!   carries less variance at equal samples than uniform selection.
+//!   estimation picks lights by contribution, by power or uniformly, and with MIS, BSDF
+//!   sampling only and light sampling only (the MIS weights use the same per-light
+//!   probability as the sampling, at the same vertex).
+//! - On a bright bulb beside a dim environment (the lamp figures' lights), selection by
+//!   power and by contribution carry less variance at equal samples than uniform selection.
 
 mod common;
 
@@ -47,6 +47,9 @@ fn many_lights(strategy: &str, selection: &str, spp: u32) -> String {
 #[test]
 fn power_selection_agrees_with_uniform_and_across_strategies() {
     let combos = [
+        ("Mis", "Contribution"),
+        ("Light", "Contribution"),
+        ("Bsdf", "Contribution"),
         ("Mis", "Power"),
         ("Mis", "Uniform"),
         ("Light", "Power"),
@@ -102,18 +105,22 @@ fn power_selection_is_less_noisy_with_a_bright_bulb_and_a_dim_environment() {
 )"#
         )
     };
-    let power = run(&scene(&text("Power")), 2);
     let uniform = run(&scene(&text("Uniform")), 2);
-    let (mp, vp) = image_mean(&power);
     let (mu, vu) = image_mean(&uniform);
-    let z = (mp - mu) / (vp + vu).map(f32::sqrt);
-    assert!(z.abs().max_element() < 4.0, "means {mp} vs {mu}, z = {z}");
-    for c in 0..3 {
+    for sel in ["Power", "Contribution"] {
+        let (mp, vp) = image_mean(&run(&scene(&text(sel)), 2));
+        let z = (mp - mu) / (vp + vu).map(f32::sqrt);
         assert!(
-            vp[c] * 2.0 < vu[c],
-            "channel {c}: variance by power {} against uniform {}",
-            vp[c],
-            vu[c]
+            z.abs().max_element() < 4.0,
+            "{sel}: means {mp} vs {mu}, z = {z}"
         );
+        for c in 0..3 {
+            assert!(
+                vp[c] * 2.0 < vu[c],
+                "{sel}, channel {c}: variance {} against uniform {}",
+                vp[c],
+                vu[c]
+            );
+        }
     }
 }

@@ -115,7 +115,7 @@ pub struct IntegratorDesc {
     /// How light is found; anything but the default `Mis` is for tests.
     #[serde(default)]
     pub strategy: Strategy,
-    /// How next-event estimation picks a light: by power (default) or uniformly.
+    /// How next-event estimation picks a light: `Contribution` (default), `Power`, `Uniform`.
     #[serde(default)]
     pub light_selection: LightSelection,
 }
@@ -123,8 +123,11 @@ pub struct IntegratorDesc {
 /// How next-event estimation picks one of the scene's lights ([`crate::light_select`]).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Deserialize)]
 pub enum LightSelection {
-    /// By emitted power, with a tenth of the probability spread uniformly.
+    /// By each light's estimated irradiance at the shading point (up to 8 lights; `Power`
+    /// beyond), with a tenth of the probability spread uniformly.
     #[default]
+    Contribution,
+    /// By emitted power, the same at every point, with a tenth spread uniformly.
     Power,
     /// Each light equally often (the choice before issue 18; for comparisons).
     Uniform,
@@ -158,7 +161,7 @@ impl Default for IntegratorDesc {
             rr_depth: default_rr_depth(),
             seed: 0,
             strategy: Strategy::Mis,
-            light_selection: LightSelection::Power,
+            light_selection: LightSelection::Contribution,
         }
     }
 }

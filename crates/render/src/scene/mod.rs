@@ -51,7 +51,7 @@
 //!     camera: (from: (0, 1, 4), to: (0, 0.5, 0), fov: 40, fov_axis: X),
 //!     film: (width: 256, height: 256, spp: 64, exposure: 0, variance: true),
 //!     integrator: (max_depth: 8, rr_depth: 3, seed: 0), // strategy: Mis (Bsdf, Light: tests)
-//!                                        // light_selection: Power (or Uniform)
+//!     // also in `integrator`: light_selection: Contribution (default), Power or Uniform
 //!     materials: {
 //!         "white": Diffuse(albedo: Rgb(0.8, 0.8, 0.8)),
 //!         "checker": Diffuse(albedo: Image(path: "checker.png", uv_scale: (8, 8))),
