@@ -1,16 +1,11 @@
 //! `clothc compile`, `inspect` and `preview` from the command line: good runs, the cache, and
 //! every kind of bad input (error text, exit status, no panic, nothing half-written).
 
-use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+mod cli;
 
-fn clothc(dir: &Path, args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_clothc"))
-        .args(args)
-        .current_dir(dir)
-        .output()
-        .expect("clothc runs")
-}
+use cli::clothc;
+use std::path::{Path, PathBuf};
+use std::process::Command;
 
 fn repo() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR"))

@@ -3,40 +3,18 @@
 //! scripts; and bad input (`--pieces 0`, more pieces than samples, a local cache, stale or
 //! missing pieces, no farm yet) is a clear error or warning, with nothing written.
 
+mod cli;
+
+use cli::{fails, ok};
 use std::path::Path;
 use std::process::{Command, Output};
 
+/// `clothc args` in `dir`, with no Slurm cluster in its environment (these tests need none).
 fn clothc(dir: &Path, args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_clothc"))
-        .args(args)
-        .current_dir(dir)
+    cli::command(dir, args)
         .env_remove("SLURM_CONF")
         .output()
         .expect("clothc runs")
-}
-
-fn text(o: &Output) -> String {
-    format!(
-        "{}{}",
-        String::from_utf8_lossy(&o.stdout),
-        String::from_utf8_lossy(&o.stderr)
-    )
-}
-
-fn ok(o: Output) -> String {
-    let t = text(&o);
-    assert!(o.status.success(), "{t}");
-    t
-}
-
-fn fails(o: Output) -> String {
-    let t = text(&o);
-    assert!(
-        matches!(o.status.code(), Some(1 | 2)),
-        "expected a failure: {t}"
-    );
-    assert!(!t.contains("panicked"), "{t}");
-    t
 }
 
 const PATTERN: &str =

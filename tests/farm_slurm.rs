@@ -15,8 +15,11 @@
 //! Without `SLURM_CONF` or `sbatch` it says so and passes (the rest of the suite never needs
 //! Slurm).
 
+mod cli;
+
+use cli::{clothc, ok, text};
 use std::path::Path;
-use std::process::{Command, Output};
+use std::process::Command;
 use std::time::{Duration, Instant};
 
 const PATTERN: &str =
@@ -41,28 +44,6 @@ fn pipeline(output: &str) -> String {
     cache: "cache",
 )"#
     )
-}
-
-fn clothc(dir: &Path, args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_clothc"))
-        .args(args)
-        .current_dir(dir)
-        .output()
-        .expect("clothc runs")
-}
-
-fn text(o: &Output) -> String {
-    format!(
-        "{}{}",
-        String::from_utf8_lossy(&o.stdout),
-        String::from_utf8_lossy(&o.stderr)
-    )
-}
-
-fn ok(o: Output) -> String {
-    let t = text(&o);
-    assert!(o.status.success(), "{t}");
-    t
 }
 
 fn status(dir: &Path) -> String {

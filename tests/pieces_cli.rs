@@ -2,38 +2,10 @@
 //! line: the merged image and preview are byte-identical to `clothc render SCENE`'s, and bad
 //! pieces are refused with a message naming them, writing nothing.
 
+mod cli;
+
+use cli::{clothc, fails, ok};
 use std::path::Path;
-use std::process::{Command, Output};
-
-fn clothc(dir: &Path, args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_clothc"))
-        .args(args)
-        .current_dir(dir)
-        .output()
-        .expect("clothc runs")
-}
-
-fn ok(o: Output) -> String {
-    let t = format!(
-        "{}{}",
-        String::from_utf8_lossy(&o.stdout),
-        String::from_utf8_lossy(&o.stderr)
-    );
-    assert!(o.status.success(), "{t}");
-    t
-}
-
-fn fails(o: Output) -> String {
-    // 1 for clothc's errors, 2 for a usage error clap reports.
-    assert!(
-        matches!(o.status.code(), Some(1 | 2)),
-        "expected a failure: {:?}",
-        o.status
-    );
-    let e = String::from_utf8_lossy(&o.stderr).to_string();
-    assert!(!e.contains("panicked"), "{e}");
-    e
-}
 
 const SCENE: &str = r#"Scene(
     camera: (from: (0, 1, 4), to: (0, 0.3, 0), fov: 40, fov_axis: X),

@@ -2,16 +2,10 @@
 //! the cache message on a rerun, a bundle in the built-in swatch scene, and bad input (exit 1,
 //! a message naming the file and field, no panic).
 
-use std::path::Path;
-use std::process::{Command, Output};
+mod cli;
 
-fn clothc(dir: &Path, args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_clothc"))
-        .args(args)
-        .current_dir(dir)
-        .output()
-        .expect("clothc runs")
-}
+use cli::clothc;
+use std::process::Output;
 
 fn text(o: &Output) -> (String, String) {
     (
