@@ -178,7 +178,9 @@ pub enum Light {
     EnvMap(Box<EnvMap>),
 }
 
-fn smoothstep(a: f32, b: f32, x: f32) -> f32 {
+/// Hermite step from 0 at `a` to 1 at `b` (a hard step at `a` when they are equal): the spot
+/// light's falloff.
+pub(crate) fn smoothstep(a: f32, b: f32, x: f32) -> f32 {
     if a == b {
         return if x < a { 0.0 } else { 1.0 };
     }
@@ -186,12 +188,16 @@ fn smoothstep(a: f32, b: f32, x: f32) -> f32 {
     t * t * (3.0 - 2.0 * t)
 }
 
+/// The mean of the RGB channels, the scalar lights are weighed by.
+pub(crate) fn mean(c: Rgb) -> f32 {
+    (c.x + c.y + c.z) / 3.0
+}
+
 impl Light {
     /// The power the light emits, the mean of its RGB channels (W), for picking lights
     /// ([`crate::light_select`]); an environment's is what falls on a disc of the scene's
     /// bounding radius, `π r² ∫ L dω` (pbrt-v4's `Phi` of infinite lights).
     pub fn power(&self, scene_radius: f32) -> f32 {
-        let mean = |c: Rgb| (c.x + c.y + c.z) / 3.0;
         let disc = PI * scene_radius * scene_radius;
         match self {
             Light::Point { intensity, .. } => 4.0 * PI * mean(*intensity),

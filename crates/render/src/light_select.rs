@@ -30,8 +30,7 @@
 //! when BSDF sampling from the same vertex hits it (the MIS weight; the integrator keeps the
 //! vertex's [`Pick`]), so the two always agree.
 
-use crate::light::Light;
-use crate::math::Rgb;
+use crate::light::{mean, smoothstep, Light};
 use crate::scene::LightSelection;
 use glam::Vec3;
 use std::f32::consts::PI;
@@ -69,10 +68,6 @@ enum Reach {
     Everywhere {
         e: f32,
     },
-}
-
-fn mean(c: Rgb) -> f32 {
-    (c.x + c.y + c.z) / 3.0
 }
 
 impl Reach {
@@ -140,15 +135,8 @@ impl Reach {
                 let d = x - p;
                 let d2 = d.length_squared().max(1e-12);
                 let c = d.dot(dir) / d2.sqrt();
-                let fall = if cos_start > cos_total {
-                    let t = ((c - cos_total) / (cos_start - cos_total)).clamp(0.0, 1.0);
-                    t * t * (3.0 - 2.0 * t)
-                } else if c >= cos_total {
-                    1.0
-                } else {
-                    0.0
-                };
-                w * fall / d2
+                // The spot's own falloff at the direction towards x.
+                w * smoothstep(cos_total, cos_start, c) / d2
             }
             Reach::Ball { c, r2, w } => {
                 w * PI * (r2 / (c - x).length_squared().max(1e-12)).min(1.0)
@@ -302,6 +290,7 @@ impl LightSelect {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::math::Rgb;
 
     const G: Pick = Pick::GLOBAL;
 
