@@ -1,8 +1,9 @@
 //! The paper's claims, measured on the figure pipelines of `pipelines/` at reduced settings
-//! (`clothc_pipeline::claims`, docs/figures.md): 8 spp, two seeds, claims 1 and 2 at 256²,
-//! claims 3–5 at the figures' own 512², the knit maps at 512². One test per claim; the
-//! renders are shared (made once, by whichever test comes first). Three more tests break the
-//! model on purpose and check that the claims it carries are then lost.
+//! (`clothc_pipeline::claims`, docs/figures.md): 8 spp (the lamp of claim 3 at 32), two
+//! seeds, claims 1 and 2 at 256², claims 3–5 at the figures' own 512², the knit maps at 512².
+//! One test per claim; the renders are shared (made once, by whichever test comes first).
+//! Three more tests break the model on purpose and check that the claims it carries are
+//! then lost.
 
 use clothc_pipeline::claims::{check, Claim, ClaimsOptions, Sabotage, FAILS};
 use std::path::{Path, PathBuf};
@@ -58,11 +59,10 @@ fn claim_2_colour_bleeds_onto_the_base() {
     assert_holds(2);
 }
 
-/// Against Irawan on the lamp, nearest the explicit reference on the raking swatch, and the
-/// grazing parts nearest theirs; against Jin the figures do not show it (docs/figures.md),
-/// which the check reports as open.
+/// Above Irawan and Jin on the lamp (rendered at `WEAVE_MIN_SPP` for it), nearest the
+/// explicit reference on the raking swatch, and the grazing parts nearest theirs.
 #[test]
-fn claim_3_weave_more_visible_than_irawan() {
+fn claim_3_weave_more_visible_than_irawan_and_jin() {
     assert_holds(3);
 }
 

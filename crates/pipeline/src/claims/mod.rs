@@ -12,7 +12,7 @@
 //! | --- | --- | --- | --- |
 //! | 1. cross highlight around a light behind the shade | compare-lamp-sharp-back | on-arm / off-arm mean luminance in a ring around the light's image, arms along the yarns' image directions | ours ≥ [`ARMS_OURS`], every baseline within [`ARMS_FLAT`] of 1 |
 //! | 2. colour bled onto the base | compare-lamp-smooth-front | the base's mean chromaticity, along the direction of the shade's colour, and luminance | ours differs from every baseline towards the cloth's colour by at least [`BLEED_MIN`] and by more than [`NOISE_SIGMAS`] × the two seeds' difference, and is brighter by more than that |
-//! | 3. weave structure more visible than Irawan and Jin | compare-lamp-sharp-front; raking-swatch and raking-swatch-explicit | the shade's RMS contrast in the band of the weave repeat's fundamental frequencies (a patch at its middle; noise removed with two seeds) | lamp: ours > [`WEAVE_MARGIN`] × Irawan (against Jin not shown, reported as open); swatch: ours the nearest to the explicit reference's |
+//! | 3. weave structure more visible than Irawan and Jin | compare-lamp-sharp-front; raking-swatch and raking-swatch-explicit | the shade's RMS contrast in the band of the weave repeat's fundamental frequencies (a patch at its middle; noise removed with two seeds) | lamp (at least [`WEAVE_MIN_SPP`] spp): ours > [`WEAVE_MARGIN`] × Irawan and × Jin; swatch: ours the nearest to the explicit reference's |
 //! | 3. the grazing parts look natural | grazing-swatch, facing-swatch and their explicit references | the cloth's mean luminance seen at 77–82° over that seen face on, same light (`claims/weave.rs`) | ours the nearest to the explicit reference's ratio, within [`GRAZING_TOL`] |
 //! | 4. Sadeghi shows the least fine detail | compare-lamp-sharp-front | the same contrast | Sadeghi < every other model |
 //! | 5. 3-ply highlights broken up | knit-1ply, knit-3ply | contrast finer than half a ply of the specular light (the colour axis the dye does not tint) in the highlight's brightest fifth (the highlight: normals facing the half vector of light and camera) | 3-ply ≥ [`PLY_RATIO`] × 1-ply |
@@ -52,8 +52,15 @@ pub const NOISE_SIGMAS: f64 = 4.0;
 /// shade still tints it, by up to 0.023 at the test's settings, against 0.056–0.077 with
 /// it.)
 pub const BLEED_MIN: f64 = 0.035;
-/// Claim 3: ours' weave contrast must exceed Irawan's by this factor (and Jin's, open).
+/// Claim 3: ours' weave contrast on the lamp must exceed Irawan's and Jin's by this factor
+/// (against Jin 1.15–1.17 at 32 spp and 1.13 at 128, four seed pairs; 1.25–1.28 against
+/// Irawan).
 pub const WEAVE_MARGIN: f64 = 1.1;
+/// Claim 3: the lamp whose weave contrast is measured is rendered at no fewer samples than
+/// this, whatever the check's. Ours and Jin's contrast differ by 15 %, and at 8 spp the
+/// two-seed estimate of ours over Jin's spreads from 1.08 to 1.33 between seed pairs (at 32
+/// spp 1.15 to 1.17): below this the measure is noisier than the margin.
+pub const WEAVE_MIN_SPP: u32 = 32;
 /// Claim 3 (the grazing parts): ours' grazing-to-facing luminance ratio must lie within this
 /// fraction of the explicit reference's (0.9 % off at 32 spp; 20 % off with shadowing off).
 pub const GRAZING_TOL: f64 = 0.1;
@@ -145,9 +152,6 @@ pub struct Claim {
     pub number: u8,
     pub title: &'static str,
     pub holds: bool,
-    /// A part of the claim the figures are known not to show (docs/figures.md says why):
-    /// reported, but not counted in `holds`.
-    pub open: Option<String>,
     /// The measured values, in words.
     pub figures: String,
 }
@@ -156,14 +160,10 @@ impl fmt::Display for Claim {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         write!(
             f,
-            "claim {} ({}): {}{}\n    {}",
+            "claim {} ({}): {}\n    {}",
             self.number,
             self.title,
             if self.holds { "holds" } else { "LOST" },
-            match &self.open {
-                Some(o) => format!("; NOT SHOWN: {o} (open, docs/figures.md)"),
-                None => String::new(),
-            },
             self.figures.replace('\n', "\n    ")
         )
     }
@@ -196,8 +196,18 @@ pub fn check(opts: &ClaimsOptions) -> Result<Vec<Claim>, Error> {
                 run.render(&format!("{name}-explicit.ron"), None)?,
             ])
         };
+        // The weave's contrast against Irawan and Jin needs the lamp at WEAVE_MIN_SPP or
+        // more; Sadeghi's (far below every other, claim 4) does not, and is the slowest.
+        let lamp_spp = opts.spp.max(WEAVE_MIN_SPP);
+        let file = "compare-lamp-sharp-front.ron";
+        let mut lamp = run.render_at(file, None, lamp_spp, Some(&weave::NEAR_FIELD))?;
+        lamp.images.extend(
+            run.render_at(file, None, opts.spp, Some(&[ClothModel::Sadeghi]))?
+                .images,
+        );
         let (c3, c4) = weave::claims_3_4(&weave::WeaveRenders {
-            lamp: run.render("compare-lamp-sharp-front.ron", None)?,
+            lamp,
+            lamp_spp,
             raking: pair("raking-swatch")?,
             grazing: pair("grazing-swatch")?,
             facing: pair("facing-swatch")?,
@@ -276,7 +286,6 @@ fn claim_1(r: &Renders) -> Result<Claim, Error> {
         number: 1,
         title: "sharp back light: a cross highlight around the light, from specular transmission",
         holds: holds && r.images.contains_key(&ClothModel::Clothc) && r.images.len() > 1,
-        open: None,
         figures,
     })
 }
@@ -333,7 +342,6 @@ fn claim_2(r: &Renders) -> Result<Claim, Error> {
         number: 2,
         title: "smooth front light: colour bleeding onto the lamp base through the shade",
         holds,
-        open: None,
         figures,
     })
 }
@@ -400,7 +408,6 @@ fn claim_5(one: &Renders, three: &Renders) -> Result<Claim, Error> {
         number: 5,
         title: "knit: the 3-ply yarn's highlights broken up against the single-ply one's",
         holds: ratio >= PLY_RATIO,
-        open: None,
         figures: format!(
             "highlight: {n_hi} pixels; specular colour axis ({:.2}, {:.2}, {:.2}); ply {ply_px:.1} px, box {b}×{b} px; RMS contrast finer than half a ply in its brightest fifth, relative to its luminance: 1-ply {c1:.4}, 3-ply {c3:.4}, ratio {ratio:.3}\n(3-ply ≥ {PLY_RATIO} × 1-ply)",
             e[0],

@@ -85,6 +85,18 @@ impl<'a> Runner<'a> {
     }
 
     pub(super) fn render(&self, file: &str, size: Option<u32>) -> Result<Renders, Error> {
+        self.render_at(file, size, self.opts.spp, None)
+    }
+
+    /// [`Runner::render`] at `spp` samples per pixel instead of the check's, and only the
+    /// pipeline's `models` among its own when given.
+    pub(super) fn render_at(
+        &self,
+        file: &str,
+        size: Option<u32>,
+        spp: u32,
+        models: Option<&[ClothModel]>,
+    ) -> Result<Renders, Error> {
         let path = self.opts.pipelines.join(file);
         let base = read_pipeline(&path)?;
         let stem = file.trim_end_matches(".ron");
@@ -94,7 +106,7 @@ impl<'a> Runner<'a> {
         let mut dims = None;
         for (k, &seed) in self.opts.seeds.iter().enumerate() {
             let mut spec = base.clone();
-            spec.render.spp = Some(self.opts.spp);
+            spec.render.spp = Some(spp);
             if let Some(s) = size {
                 spec.render.width = Some(s);
                 spec.render.height = Some(s);
@@ -115,12 +127,15 @@ impl<'a> Runner<'a> {
                     }
                 }
             }
+            if let Some(only) = models {
+                spec.models.retain(|m| only.contains(m));
+            }
             self.sabotage(&mut spec, &path, stem)?;
             let summary = run_spec(
                 &spec,
                 &path,
                 &RunOptions {
-                    spp: Some(self.opts.spp),
+                    spp: Some(spp),
                     threads: self.opts.threads,
                     verbose: self.opts.verbose,
                     ..RunOptions::default()

@@ -17,10 +17,17 @@ use crate::spec::ClothModel;
 use crate::Error;
 use std::collections::BTreeMap;
 
+/// The models whose weave contrast claim 3 compares on the lamp, rendered at
+/// [`super::WEAVE_MIN_SPP`] or more (Sadeghi, for claim 4, at the check's samples).
+pub(super) const NEAR_FIELD: [ClothModel; 3] =
+    [ClothModel::Clothc, ClothModel::Irawan, ClothModel::Jin];
+
 /// What claims 3 and 4 are measured on.
 pub(super) struct WeaveRenders {
     /// compare-lamp-sharp-front.
     pub(super) lamp: Renders,
+    /// The samples per pixel of its [`NEAR_FIELD`] models.
+    pub(super) lamp_spp: u32,
     /// raking-swatch and raking-swatch-explicit.
     pub(super) raking: [Renders; 2],
     /// grazing-swatch and grazing-swatch-explicit.
@@ -100,19 +107,22 @@ pub(super) fn claims_3_4(w: &WeaveRenders) -> Result<(Claim, Claim), Error> {
         .map(|x| x.0);
     let get = |m: ClothModel| c.get(&m).copied();
     let ours = get(ClothModel::Clothc);
-    // Three parts, each marked when it fails. Against Irawan the lamp's contrast is checked;
-    // against Jin our figures do not show it (ours and Jin's contrast are within the
-    // measure's noise, and Jin overshoots the reference, docs/figures.md), so that part is
-    // reported as open while it stays so.
+    // Three parts, each marked when it fails.
     let lamp_ok = match (ours, get(ClothModel::Irawan), get(ClothModel::Jin)) {
-        (Some(o), Some(i), Some(_)) => o > WEAVE_MARGIN * i,
+        (Some(o), Some(i), Some(j)) => o > WEAVE_MARGIN * i && o > WEAVE_MARGIN * j,
         _ => false,
     };
     let raking_ok = nearest == Some(ClothModel::Clothc) && off.len() == 3;
     let g = grazing(&w.grazing, &w.facing)?;
     let h3 = lamp_ok && raking_ok && g.holds;
     let mark = |ok: bool| if ok { "" } else { FAILS };
-    let figures = format!("lamp: {lamp}");
+    let ratios = match (ours, get(ClothModel::Irawan), get(ClothModel::Jin)) {
+        (Some(o), Some(i), Some(j)) => {
+            format!("; ours / Irawan {:.3}, ours / Jin {:.3}", o / i, o / j)
+        }
+        _ => String::new(),
+    };
+    let figures = format!("lamp: {lamp}{ratios}");
     let swatch_figures = format!(
         "raking swatch: {sw_line}\nexplicit reference: {rf_line}\noff the reference: {}{}\ngrazing: {}{}",
         off.iter()
@@ -123,13 +133,6 @@ pub(super) fn claims_3_4(w: &WeaveRenders) -> Result<(Claim, Claim), Error> {
         g.figures,
         mark(g.holds),
     );
-    let open3 = match (ours, get(ClothModel::Jin)) {
-        (Some(o), Some(j)) if o <= WEAVE_MARGIN * j => Some(format!(
-            "more visible than with Jin (ours / Jin = {:.3}, not above {WEAVE_MARGIN})",
-            o / j
-        )),
-        _ => None,
-    };
     let h4 = match get(ClothModel::Sadeghi) {
         Some(s) => c.len() == 4 && c.iter().all(|(&m, &v)| m == ClothModel::Sadeghi || v > s),
         None => false,
@@ -139,17 +142,16 @@ pub(super) fn claims_3_4(w: &WeaveRenders) -> Result<(Claim, Claim), Error> {
             number: 3,
             title: "front light: the weave structure more visible than with Irawan and Jin, the grazing parts natural",
             holds: h3,
-            open: open3,
             figures: format!(
-                "{figures}{}\n{swatch_figures}\n(lamp: ours above {WEAVE_MARGIN} × Irawan's; and Jin's, open; raking swatch: ours nearest the reference; grazing: ours nearest the reference and within {GRAZING_TOL} of it)",
-                mark(lamp_ok)
+                "{figures}{}\n{swatch_figures}\n(lamp, ours, Irawan and Jin at {lamp_spp} spp: ours above {WEAVE_MARGIN} × Irawan's and × Jin's; raking swatch: ours nearest the reference; grazing: ours nearest the reference and within {GRAZING_TOL} of it)",
+                mark(lamp_ok),
+                lamp_spp = w.lamp_spp,
             ),
         },
         Claim {
             number: 4,
             title: "Sadeghi et al. (far field): the least fine geometric detail",
             holds: h4,
-            open: None,
             figures: format!("{figures}\n(Sadeghi below every other model)"),
         },
     ))
