@@ -199,29 +199,104 @@ impl Wedges {
 }
 
 /// The fitted lobe and the exact visible fraction of the hemisphere (`Ω / 2π`) of a texel from
-/// its horizons; `side` is `+1` (front) or `−1` (back).
+/// its horizons (one per wedge); `side` is `+1` (front) or `−1` (back).
 pub fn fit(horizon: &[f32], wedges: &Wedges, side: f32) -> (Asg, f32) {
-    let d = wedges.width;
-    let (mut omega, mut m1, mut s) = (0.0f64, [0.0f64; 3], [0.0f64; 6]);
-    for (&sk, w) in horizon.iter().zip(&wedges.w) {
-        let sk = (sk as f64).clamp(0.0, 1.0);
-        let c2 = 1.0 - sk * sk;
-        let ck = c2.sqrt();
-        let hk = sk.asin();
-        omega += d * (1.0 - sk);
-        let hh = FRAC_PI_4 - hk / 2.0 - sk * ck / 2.0;
-        m1[0] += w[0] * hh;
-        m1[1] += w[1] * hh;
-        m1[2] += d * c2 / 2.0;
-        let t = 2.0 / 3.0 - sk + sk * sk * sk / 3.0;
-        let c3 = c2 * ck / 3.0;
-        s[0] += w[2] * t; // xx
-        s[1] += w[3] * t; // yy
-        s[2] += d * (1.0 - sk * sk * sk) / 3.0; // zz
-        s[3] += w[4] * t; // xy
-        s[4] += w[0] * c3; // xz
-        s[5] += w[1] * c3; // yz
+    let (omega, m1, s) = moments([horizon], wedges);
+    finish(omega[0], m1.map(|v| v[0]), s.map(|v| v[0]), side)
+}
+
+/// [`fit`] of consecutive texels whose horizons are stored texel-major (`azimuths` each, as
+/// [`crate::Horizons`] holds them). Texels go four at a time through the sums, each in its
+/// own vector lane, so the numbers are those of [`fit`].
+pub fn fit_texels(horizons: &[f32], wedges: &Wedges, side: f32) -> Vec<(Asg, f32)> {
+    let az = wedges.w.len();
+    let mut out = Vec::with_capacity(horizons.len() / az.max(1));
+    let mut quads = horizons.chunks_exact(4 * az);
+    for q in &mut quads {
+        let hs = [&q[..az], &q[az..2 * az], &q[2 * az..3 * az], &q[3 * az..]];
+        let (omega, m1, s) = wide::moments4(hs, wedges);
+        for l in 0..4 {
+            out.push(finish(omega[l], m1.map(|v| v[l]), s.map(|v| v[l]), side));
+        }
     }
+    out.extend(
+        quads
+            .remainder()
+            .chunks_exact(az)
+            .map(|h| fit(h, wedges, side)),
+    );
+    out
+}
+
+mod wide {
+    //! The sums of four texels at once, with AVX2 where the CPU has it (same bits either way:
+    //! no operation is fused or reordered, only spread over lanes).
+    use super::*;
+
+    pub fn moments4(hs: [&[f32]; 4], wedges: &Wedges) -> Sums<4> {
+        #[cfg(target_arch = "x86_64")]
+        if std::is_x86_feature_detected!("avx2") {
+            // SAFETY: the CPU supports AVX2, checked just above.
+            return unsafe { moments4_avx2(hs, wedges) };
+        }
+        moments(hs, wedges)
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    unsafe fn moments4_avx2(hs: [&[f32]; 4], wedges: &Wedges) -> Sums<4> {
+        moments(hs, wedges)
+    }
+}
+
+/// Per lane: the solid angle `Ω`, the first moments `m1` and the second moments `S` (xx, yy,
+/// zz, xy, xz, yz) of the visible set.
+type Sums<const L: usize> = ([f64; L], [[f64; L]; 3], [[f64; L]; 6]);
+
+/// The moments of `L` texels' visible sets from their horizons (each as long as `wedges`),
+/// lane by lane: each lane's sums are the same operations in the same order whatever `L` is.
+#[inline(always)]
+fn moments<const L: usize>(hs: [&[f32]; L], wedges: &Wedges) -> Sums<L> {
+    let d = wedges.width;
+    let (mut omega, mut m1, mut s) = ([0.0f64; L], [[0.0f64; L]; 3], [[0.0f64; L]; 6]);
+    // The elevations first, a chunk at a time: a call to `asin` inside the sums would spill
+    // them all (no vector register survives a call), and an open wedge needs no call.
+    const CHUNK: usize = 32;
+    let (mut sin, mut elev) = ([[0.0f64; L]; CHUNK], [[0.0f64; L]; CHUNK]);
+    for (c, ws) in wedges.w.chunks(CHUNK).enumerate() {
+        for (q, (sq, eq)) in sin.iter_mut().zip(&mut elev).take(ws.len()).enumerate() {
+            for l in 0..L {
+                let sk = (hs[l][c * CHUNK + q] as f64).clamp(0.0, 1.0);
+                sq[l] = sk;
+                eq[l] = if sk == 0.0 { sk } else { sk.asin() };
+            }
+        }
+        for ((w, sq), eq) in ws.iter().zip(&sin).zip(&elev) {
+            for l in 0..L {
+                let (sk, hk) = (sq[l], eq[l]);
+                let c2 = 1.0 - sk * sk;
+                let ck = c2.sqrt();
+                omega[l] += d * (1.0 - sk);
+                let hh = FRAC_PI_4 - hk / 2.0 - sk * ck / 2.0;
+                m1[0][l] += w[0] * hh;
+                m1[1][l] += w[1] * hh;
+                m1[2][l] += d * c2 / 2.0;
+                let t = 2.0 / 3.0 - sk + sk * sk * sk / 3.0;
+                let c3 = c2 * ck / 3.0;
+                s[0][l] += w[2] * t; // xx
+                s[1][l] += w[3] * t; // yy
+                s[2][l] += d * (1.0 - sk * sk * sk) / 3.0; // zz
+                s[3][l] += w[4] * t; // xy
+                s[4][l] += w[0] * c3; // xz
+                s[5][l] += w[1] * c3; // yz
+            }
+        }
+    }
+    (omega, m1, s)
+}
+
+/// The lobe from a texel's moments (see the module docs).
+fn finish(omega: f64, m1: [f64; 3], s: [f64; 6], side: f32) -> (Asg, f32) {
     let vis = (omega / TAU) as f32;
     let len = (m1[0] * m1[0] + m1[1] * m1[1] + m1[2] * m1[2]).sqrt();
     if omega < 1e-9 || len < 1e-12 || m1[2] <= 0.0 {

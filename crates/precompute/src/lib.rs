@@ -312,6 +312,10 @@ pub fn precompute_timed(
     Ok((pre, timings))
 }
 
+/// A row of texels' lobes with their visible fractions, and the fit errors of its sampled
+/// texels.
+type RowFit = (Vec<(Asg, f32)>, Vec<f32>);
+
 fn side(
     maps: &Maps,
     s: &SideMaps,
@@ -330,24 +334,41 @@ fn side(
         py: maps.tile_mm[1] / n as f32,
         height: &up,
     };
-    let hz = horizon::horizons(hf, settings.azimuths, &|| progress(1));
     let wedges = asg::Wedges::new(settings.azimuths);
-    let fitted: Vec<Vec<(Asg, f32)>> = (0..n)
-        .into_par_iter()
-        .map(|j| {
-            let row = (0..n)
-                .map(|i| asg::fit(hz.texel(j * n + i), &wedges, sign))
-                .collect();
-            progress(1);
-            row
-        })
-        .collect();
-    let (lobes, visible): (Vec<Asg>, Vec<f32>) = fitted.into_iter().flatten().unzip();
-
-    let mut errs: Vec<f32> = texels
-        .par_iter()
-        .map(|&t| asg::fit_error(&lobes[t], hz.texel(t), sign))
-        .collect();
+    let az = settings.azimuths;
+    // The sampled texels of each row, whose fit errors are measured there.
+    let mut sampled_in_row = vec![Vec::new(); n];
+    for &t in texels {
+        sampled_in_row[t / n].push(t % n);
+    }
+    let fit_row = |j: usize, row: &[f32]| -> RowFit {
+        let fits = asg::fit_texels(row, &wedges, sign);
+        let errs: Vec<f32> = sampled_in_row[j]
+            .iter()
+            .map(|&i| asg::fit_error(&fits[i].0, &row[i * az..(i + 1) * az], sign))
+            .collect();
+        progress(1);
+        (fits, errs)
+    };
+    // Without `exact` each row's horizons are fitted as they come and not kept.
+    let (fitted, hz): (Vec<RowFit>, _) = if settings.exact {
+        let hz = horizon::horizons(hf, az, &|| progress(1));
+        let fitted = hz
+            .sin_elev
+            .par_chunks(n * az)
+            .enumerate()
+            .map(|(j, row)| fit_row(j, row))
+            .collect();
+        (fitted, Some(hz))
+    } else {
+        (
+            horizon::horizon_rows(hf, az, &|| progress(1), fit_row),
+            None,
+        )
+    };
+    let (fits, errs): (Vec<_>, Vec<_>) = fitted.into_iter().unzip();
+    let (lobes, visible): (Vec<Asg>, Vec<f32>) = fits.into_iter().flatten().unzip();
+    let mut errs: Vec<f32> = errs.into_iter().flatten().collect();
     errs.sort_by(f32::total_cmp);
     let fit = FitStats {
         texels: errs.len(),
@@ -373,19 +394,20 @@ fn side(
         sign,
         &tick,
     );
-    let (ag_exact, horizons) = if settings.exact {
-        let hs: Vec<&[f32]> = texels.iter().map(|&t| hz.texel(t)).collect();
-        let t = ag::table_exact(
-            &hs,
-            &sampled,
-            settings.ag_theta,
-            settings.ag_phi,
-            sign,
-            &tick,
-        );
-        (Some(t), Some(hz))
-    } else {
-        (None, None)
+    let (ag_exact, horizons) = match hz {
+        Some(hz) => {
+            let hs: Vec<&[f32]> = texels.iter().map(|&t| hz.texel(t)).collect();
+            let t = ag::table_exact(
+                &hs,
+                &sampled,
+                settings.ag_theta,
+                settings.ag_phi,
+                sign,
+                &tick,
+            );
+            (Some(t), Some(hz))
+        }
+        None => (None, None),
     };
     timings.ag += t_ag.elapsed();
     SidePre {
@@ -395,5 +417,46 @@ fn side(
         ag_exact,
         horizons,
         fit,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Fitting each row's horizons as they come (the default) and keeping them all (`exact`)
+    /// give the same lobes, visible fractions and fit statistics.
+    #[test]
+    fn streamed_and_kept_horizons_fit_alike() {
+        let n = 40;
+        let mut front = SideMaps::new(n * n);
+        let mut back = SideMaps::new(n * n);
+        for k in 0..n * n {
+            let (u, v) = ((k % n) as f32 / n as f32, (k / n) as f32 / n as f32);
+            let h =
+                0.1 * (std::f32::consts::TAU * u).sin() * (2.0 * std::f32::consts::TAU * v).cos();
+            front.height[k] = h;
+            front.normal[k] = [0.0, 0.0, 1.0];
+            back.height[k] = -h;
+            back.normal[k] = [0.0, 0.0, -1.0];
+        }
+        let maps = Maps {
+            resolution: n as u32,
+            tile_mm: [1.0, 0.7],
+            front,
+            back,
+        };
+        let s = Settings {
+            ag_theta: 2,
+            ag_phi: 4,
+            ag_texels: 16,
+            ..Settings::default()
+        };
+        let streamed = precompute(&maps, &s, &|_| {}).unwrap();
+        let kept = precompute(&maps, &Settings { exact: true, ..s }, &|_| {}).unwrap();
+        for ((_, a), (_, b)) in streamed.sides().zip(kept.sides()) {
+            assert_eq!((&a.asg, &a.visible, a.fit), (&b.asg, &b.visible, b.fit));
+            assert_eq!(a.ag, b.ag);
+        }
     }
 }
