@@ -348,20 +348,18 @@ pub fn radiance(
         // Next-event estimation.
         if !select.is_empty() {
             pick = select.at(h.p);
+            // One pair picks the light and samples it: the pick's number, remapped within
+            // the light's share, is the sample's first coordinate, so the samples of each
+            // light keep the pair's stratification. Delta lights read nothing more.
             let (ul0, ul1) = s.next_2d_deferred();
-            let (idx, sel_pdf) = select.sample(&pick, ul0).unwrap_or((0, 1.0));
+            let (idx, sel_pdf, ur) = select.sample(&pick, ul0).unwrap_or((0, 1.0, ul0));
             let light = &scene.lights[idx];
-            // Delta lights never read their pair: skip computing it.
             let u = if light.reads_u() {
-                s.next_2d()
+                [ur, ul1.get()]
             } else {
-                s.skip_2d();
                 [0.0; 2]
             };
-            // Only area lights read the second number (their triangle choice): the others
-            // leave it uncomputed.
-            let uc = if light.reads_uc() { ul1.get() } else { 0.0 };
-            let sampled = light.sample_li(h.p, uc, u);
+            let sampled = light.sample_li(h.p, u);
             if let Some(ls) = sampled.filter(|ls| ls.delta || cfg.strategy != Strategy::Bsdf) {
                 let wi = frame.to_local(ls.wi);
                 let same_geo = (h.ng.dot(ls.wi) > 0.0) == (h.ng.dot(wo_w) > 0.0);

@@ -245,24 +245,18 @@ impl Light {
         }
     }
 
-    /// Whether [`Light::sample_li`] reads its `uc` (only area lights do, to pick a triangle):
-    /// the integrator leaves that number uncomputed for the others.
-    #[inline]
-    pub fn reads_uc(&self) -> bool {
-        matches!(self, Light::Area(_))
-    }
-
     /// Whether [`Light::sample_li`] reads its `u` (all but the delta lights do): the
-    /// integrator leaves that pair uncomputed for the others.
+    /// integrator leaves its second number uncomputed for the others.
     #[inline]
     pub fn reads_u(&self) -> bool {
         !matches!(self, Light::Point { .. } | Light::Spot { .. })
     }
 
-    /// Samples incident light at `p`. `uc` picks a triangle ([`Light::reads_uc`]), `u` a
-    /// point/direction.
+    /// Samples incident light at `p` with `u` in `[0, 1)²`: a point or direction. An area
+    /// light picks its triangle with `u[0]` and samples the triangle with `u[0]` remapped
+    /// within the triangle's share and `u[1]`.
     #[inline(always)]
-    pub fn sample_li(&self, p: Vec3, uc: f32, u: [f32; 2]) -> Option<LightSample> {
+    pub fn sample_li(&self, p: Vec3, u: [f32; 2]) -> Option<LightSample> {
         match self {
             Light::Point { p: lp, intensity } => {
                 let d = *lp - p;
@@ -304,9 +298,9 @@ impl Light {
                 })
             }
             Light::Area(a) => {
-                let (i, _, _) = a.cdf.sample_discrete(uc);
+                let (i, _, ur) = a.cdf.sample_discrete(u[0]);
                 let [v0, v1, v2] = a.tris[i];
-                let (b1, b2) = sample_uniform_triangle(u);
+                let (b1, b2) = sample_uniform_triangle([ur, u[1]]);
                 let pl = v0 * (1.0 - b1 - b2) + v1 * b1 + v2 * b2;
                 let n = (v1 - v0).cross(v2 - v0).normalize_or_zero();
                 let d = pl - p;
@@ -424,12 +418,10 @@ mod tests {
         );
         assert!((a.area - 1.0).abs() < 1e-6);
         let p = Vec3::new(0.5, 0.5, 2.0);
-        let s = Light::Area(a.clone())
-            .sample_li(p, 0.3, [0.5, 0.5])
-            .unwrap();
+        let s = Light::Area(a.clone()).sample_li(p, [0.5, 0.5]).unwrap();
         assert!((s.pdf - a.pdf_solid_angle(p, s.p, s.n)).abs() < 1e-5);
         assert!(Light::Area(a)
-            .sample_li(Vec3::new(0.5, 0.5, -2.0), 0.3, [0.5, 0.5])
+            .sample_li(Vec3::new(0.5, 0.5, -2.0), [0.5, 0.5])
             .is_none());
     }
 

@@ -270,20 +270,30 @@ impl LightSelect {
         cdf[i + 1] - cdf[i]
     }
 
-    /// Picks a light with `u` in `[0, 1)`: `(index, its probability)`. Never a light of
+    /// Picks a light with `u` in `[0, 1)`: `(index, its probability, u remapped)`, where the
+    /// last is `u`'s position within the light's own interval of the distribution, again
+    /// uniform in `[0, 1)`, so one number both picks the light and samples it (the lights
+    /// picked among a sample set then inherit its stratification). Never a light of
     /// probability 0. `None` when there are no lights.
     #[inline]
-    pub fn sample(&self, pick: &Pick, u: f32) -> Option<(usize, f32)> {
+    pub fn sample(&self, pick: &Pick, u: f32) -> Option<(usize, f32, f32)> {
         let n = self.len();
         if n == 0 {
             return None;
         }
-        let i = if pick.local {
-            find(&pick.cdf[..=n], u)
+        let cdf: &[f32] = if pick.local {
+            &pick.cdf[..=n]
         } else {
-            find(&self.cdf, u)
+            &self.cdf
         };
-        Some((i, self.pmf(pick, i)))
+        let i = find(cdf, u);
+        let p = cdf[i + 1] - cdf[i];
+        let rest = if p > 0.0 {
+            ((u - cdf[i]) / p).clamp(0.0, 1.0 - f32::EPSILON)
+        } else {
+            0.5
+        };
+        Some((i, p, rest))
     }
 }
 
@@ -333,7 +343,7 @@ mod tests {
         let mut hits = [0u32; 4];
         for k in 0..n {
             let u = (k as f32 + 0.5) / n as f32;
-            let (i, p) = s.sample(&G, u).unwrap();
+            let (i, p, _) = s.sample(&G, u).unwrap();
             assert_eq!(p, s.pmf(&G, i));
             hits[i] += 1;
         }
@@ -346,6 +356,42 @@ mod tests {
         }
         assert_eq!(s.sample(&G, 0.0).unwrap().0, 0);
         assert_eq!(s.sample(&G, 1.0 - f32::EPSILON).unwrap().0, 3);
+    }
+
+    /// The remapped number is uniform within each light: evenly spaced `u` give each light
+    /// evenly spaced numbers over `[0, 1)` (so a stratified set stays stratified per light).
+    #[test]
+    fn the_remapped_number_is_uniform_within_each_light() {
+        let lights = [point(5.0), point(0.0), point(2.0), point(1.0)];
+        for how in [LightSelection::Power, LightSelection::Uniform] {
+            let s = LightSelect::new(&lights, 1.0, how);
+            let n = 20_000;
+            let mut rest: [Vec<f32>; 4] = Default::default();
+            for k in 0..n {
+                let (i, _, r) = s.sample(&G, (k as f32 + 0.5) / n as f32).unwrap();
+                assert!((0.0..1.0).contains(&r), "{r}");
+                rest[i].push(r);
+            }
+            for (i, r) in rest.iter_mut().enumerate() {
+                r.sort_by(f32::total_cmp);
+                let m = r.len() as f32;
+                // Kolmogorov distance to uniform: the j-th of m evenly spread values is near
+                // (j + 0.5) / m, up to the cdf's f32 rounding.
+                let ks = r
+                    .iter()
+                    .enumerate()
+                    .map(|(j, &x)| (x - (j as f32 + 0.5) / m).abs())
+                    .fold(0.0f32, f32::max);
+                assert!(ks < 2.0 / m + 1e-4, "{how:?} light {i}: KS {ks} over {m}");
+            }
+        }
+        // A light of probability 0 is never picked, so its remapped number never matters;
+        // the ends of [0, 1) stay inside it.
+        let s = LightSelect::new(&lights, 1.0, LightSelection::Power);
+        for u in [0.0, 1.0 - f32::EPSILON] {
+            let (_, _, r) = s.sample(&G, u).unwrap();
+            assert!((0.0..1.0).contains(&r), "{u}: {r}");
+        }
     }
 
     #[test]
@@ -392,7 +438,7 @@ mod tests {
         let mid = s.at(Vec3::new(5.0, 0.0, 0.0));
         assert!((s.pmf(&mid, 0) - s.pmf(&mid, 1)).abs() < 1e-6);
         for k in 0..100 {
-            let (i, p) = s.sample(&mid, (k as f32 + 0.5) / 100.0).unwrap();
+            let (i, p, _) = s.sample(&mid, (k as f32 + 0.5) / 100.0).unwrap();
             assert_eq!(p, s.pmf(&mid, i));
         }
         // By power the environment of a large scene outweighs both bulbs everywhere.

@@ -2,8 +2,8 @@
 //! `(pixel, sample index, dimension, seed)`.
 //!
 //! Dimensions are consumed in pairs. The first [`SOBOL_PAIRS`] pairs (pixel
-//! jitter, lens, and the first bounce's light and BSDF samples: where
-//! stratification pays) are each a 2D Sobol (0,2)-sequence (van der Corput ×
+//! jitter, lens, the first bounce's light and BSDF samples and the second's light
+//! sample: where stratification pays) are each a 2D Sobol (0,2)-sequence (van der Corput ×
 //! second Sobol dimension), Owen-scrambled with a hashed nested-uniform
 //! scramble and index-shuffled per pair (Burley 2020, "Practical Hash-based
 //! Owen Scrambling"), so pairs are decorrelated from each other and from
