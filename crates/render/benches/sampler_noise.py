@@ -11,7 +11,9 @@ two halves of the reference, var r = mean((r1 - r2)^2) / 4:
     rms = sqrt(mean((x - r)^2) - mean((r1 - r2)^2) / 4)
 
 Each sampler at SPP with seeds 0 and 1; the printed figure is their mean. CLOTHC
-names the clothc binary (default target/release/clothc), CLOTHC_TAG a name for it.
+names the clothc binary (default target/release/clothc), CLOTHC_TAG a name for it;
+MAX_DEPTH (clothc's count of scattering events, default the scene's 8) shortens the
+paths of both renderers, to see which bounces the noise comes from.
 
     python3 crates/render/benches/sampler_noise.py [SPP] [REF_SPP] [WORK_DIR]
 
@@ -31,6 +33,12 @@ os.makedirs(work, exist_ok=True)
 here = os.path.dirname(os.path.abspath(__file__))
 root = os.path.normpath(os.path.join(here, "..", "..", ".."))
 variant = os.environ.get("MITSUBA_VARIANT", "scalar_rgb")
+depth = int(os.environ.get("MAX_DEPTH", "8"))
+scene_file = os.path.join(root, "pipelines", "scenes", "sphere-on-plane.ron")
+if depth != 8:
+    text = open(scene_file).read().replace("max_depth: 8,", f"max_depth: {depth},")
+    scene_file = os.path.join(work, f"sphere-on-plane-depth{depth}.ron")
+    open(scene_file, "w").write(text)
 
 import mitsuba as mi
 
@@ -41,7 +49,7 @@ T = mi.ScalarTransform4f
 def mitsuba(sampler, n, seed):
     scene = mi.load_dict({
         "type": "scene",
-        "integrator": {"type": "path", "max_depth": 9, "rr_depth": 4},
+        "integrator": {"type": "path", "max_depth": depth + 1, "rr_depth": 4},
         "sensor": {
             "type": "perspective", "fov": 40, "fov_axis": "x",
             "to_world": T().look_at(origin=[0, 1.5, 4], target=[0, 0.5, 0], up=[0, 1, 0]),
@@ -63,10 +71,10 @@ tag = os.environ.get("CLOTHC_TAG", "clothc")
 
 
 def clothc(n, seed):
-    out = os.path.join(work, f"{tag}-{n}-{seed}.exr")
+    out = os.path.join(work, f"{tag}-d{depth}-{n}-{seed}.exr")
     if not os.path.exists(out):
         subprocess.run([binary, "render",
-                        os.path.join(root, "pipelines", "scenes", "sphere-on-plane.ron"),
+                        scene_file,
                         "--spp", str(n), "--seed", str(seed), "--no-progress", "-o", out],
                        check=True, stdout=subprocess.DEVNULL)
     return np.array(mi.Bitmap(out))[..., :3].astype(np.float64)
@@ -84,7 +92,7 @@ class Reference:
 
 
 def cached_mitsuba(sampler, n, seed):
-    path = os.path.join(work, f"mitsuba-{variant}-{sampler}-{n}-{seed}.npy")
+    path = os.path.join(work, f"mitsuba-{variant}-{sampler}-d{depth}-{n}-{seed}.npy")
     if not os.path.exists(path):
         np.save(path, mitsuba(sampler, n, seed))
     return np.load(path)
@@ -92,7 +100,7 @@ def cached_mitsuba(sampler, n, seed):
 
 ref_m = Reference(cached_mitsuba("multijitter", ref_spp, 7919), cached_mitsuba("multijitter", ref_spp, 7920))
 ref_c = Reference(clothc(ref_spp, 7919), clothc(ref_spp, 7920))
-print(f"{variant}, 512x512, {spp} spp against {ref_spp}-spp references (seeds 7919, 7920)")
+print(f"{variant}, 512x512, max depth {depth}, {spp} spp against {ref_spp}-spp references (seeds 7919, 7920)")
 print(f"references: mean mitsuba {ref_m.image.mean():.5f}, clothc {ref_c.image.mean():.5f}; "
       f"own noise rms mitsuba {np.sqrt(ref_m.var):.5f}, clothc {np.sqrt(ref_c.var):.5f}")
 samplers = os.environ.get("MITSUBA_SAMPLERS", "independent,stratified,multijitter,ldsampler")
