@@ -20,54 +20,61 @@ import time
 
 import mitsuba as mi
 
-variant = sys.argv[1] if len(sys.argv) > 1 else "scalar_rgb"
-spp = int(sys.argv[2]) if len(sys.argv) > 2 else 64
-threads = int(sys.argv[3]) if len(sys.argv) > 3 else 0
-out = sys.argv[4] if len(sys.argv) > 4 else None
-mi.set_variant(variant)
-if threads > 0:
-    import drjit as dr
-    dr.set_thread_count(threads)
 
-T = mi.ScalarTransform4f
-scene = mi.load_dict({
-    "type": "scene",
-    "integrator": {"type": "path", "max_depth": 9, "rr_depth": 4},
-    "sensor": {
-        "type": "perspective",
-        "fov": 40, "fov_axis": "x",
-        "to_world": T().look_at(origin=[0, 1.5, 4], target=[0, 0.5, 0], up=[0, 1, 0]),
-        "film": {"type": "hdrfilm", "width": 512, "height": 512, "rfilter": {"type": "box"}},
-        "sampler": {"type": "independent", "sample_count": spp},
-    },
-    "sphere": {
-        "type": "sphere", "center": [0, 0.5, 0], "radius": 0.5,
-        "bsdf": {"type": "diffuse", "reflectance": {"type": "rgb", "value": [0.8, 0.8, 0.8]}},
-    },
-    "floor": {
-        "type": "rectangle",
-        "to_world": T().rotate([1, 0, 0], -90).scale([10, 10, 1]),
-        "bsdf": {"type": "diffuse", "reflectance": {"type": "rgb", "value": [0.5, 0.5, 0.5]}},
-    },
-    "light": {"type": "point", "position": [2, 4, 2], "intensity": {"type": "rgb", "value": [30, 30, 30]}},
-    "env": {"type": "constant", "radiance": {"type": "rgb", "value": [0.3, 0.35, 0.4]}},
-})
+def scene_dict(sampler="independent", spp=64, max_depth=9):
+    """The benchmark scene as Mitsuba's dictionary (after mi.set_variant)."""
+    T = mi.ScalarTransform4f
+    return {
+        "type": "scene",
+        "integrator": {"type": "path", "max_depth": max_depth, "rr_depth": 4},
+        "sensor": {
+            "type": "perspective",
+            "fov": 40, "fov_axis": "x",
+            "to_world": T().look_at(origin=[0, 1.5, 4], target=[0, 0.5, 0], up=[0, 1, 0]),
+            "film": {"type": "hdrfilm", "width": 512, "height": 512, "rfilter": {"type": "box"}},
+            "sampler": {"type": sampler, "sample_count": spp},
+        },
+        "sphere": {
+            "type": "sphere", "center": [0, 0.5, 0], "radius": 0.5,
+            "bsdf": {"type": "diffuse", "reflectance": {"type": "rgb", "value": [0.8, 0.8, 0.8]}},
+        },
+        "floor": {
+            "type": "rectangle",
+            "to_world": T().rotate([1, 0, 0], -90).scale([10, 10, 1]),
+            "bsdf": {"type": "diffuse", "reflectance": {"type": "rgb", "value": [0.5, 0.5, 0.5]}},
+        },
+        "light": {"type": "point", "position": [2, 4, 2], "intensity": {"type": "rgb", "value": [30, 30, 30]}},
+        "env": {"type": "constant", "radiance": {"type": "rgb", "value": [0.3, 0.35, 0.4]}},
+    }
 
-# Warm-up (JIT compilation for llvm variants, thread pool start-up) at 1 spp.
-img = mi.render(scene, spp=1)
-if variant.startswith("llvm"):
-    import drjit as dr
-    dr.eval(img); dr.sync_thread()
 
-t = time.perf_counter()
-img = mi.render(scene, spp=spp)
-if variant.startswith("llvm"):
-    import drjit as dr
-    dr.eval(img); dr.sync_thread()
-dt = time.perf_counter() - t
-import numpy as np
-a = np.array(img)
-print(f"mitsuba {mi.__version__} {variant}: 512x512 {spp} spp in {dt:.2f} s, "
-      f"{512 * 512 * spp / dt / 1e6:.3f} M samples/s, image mean {a[..., :3].mean(axis=(0, 1))}")
-if out:
-    mi.util.write_bitmap(out, img)
+if __name__ == "__main__":
+    variant = sys.argv[1] if len(sys.argv) > 1 else "scalar_rgb"
+    spp = int(sys.argv[2]) if len(sys.argv) > 2 else 64
+    threads = int(sys.argv[3]) if len(sys.argv) > 3 else 0
+    out = sys.argv[4] if len(sys.argv) > 4 else None
+    mi.set_variant(variant)
+    if threads > 0:
+        import drjit as dr
+        dr.set_thread_count(threads)
+
+    scene = mi.load_dict(scene_dict(spp=spp))
+
+    # Warm-up (JIT compilation for llvm variants, thread pool start-up) at 1 spp.
+    img = mi.render(scene, spp=1)
+    if variant.startswith("llvm"):
+        import drjit as dr
+        dr.eval(img); dr.sync_thread()
+
+    t = time.perf_counter()
+    img = mi.render(scene, spp=spp)
+    if variant.startswith("llvm"):
+        import drjit as dr
+        dr.eval(img); dr.sync_thread()
+    dt = time.perf_counter() - t
+    import numpy as np
+    a = np.array(img)
+    print(f"mitsuba {mi.__version__} {variant}: 512x512 {spp} spp in {dt:.2f} s, "
+          f"{512 * 512 * spp / dt / 1e6:.3f} M samples/s, image mean {a[..., :3].mean(axis=(0, 1))}")
+    if out:
+        mi.util.write_bitmap(out, img)

@@ -43,26 +43,12 @@ if depth != 8:
 import mitsuba as mi
 
 mi.set_variant(variant)
-T = mi.ScalarTransform4f
+sys.path.insert(0, here)
+from mitsuba_sphere_on_plane import scene_dict  # noqa: E402 (the benchmark's own scene)
 
 
 def mitsuba(sampler, n, seed):
-    scene = mi.load_dict({
-        "type": "scene",
-        "integrator": {"type": "path", "max_depth": depth + 1, "rr_depth": 4},
-        "sensor": {
-            "type": "perspective", "fov": 40, "fov_axis": "x",
-            "to_world": T().look_at(origin=[0, 1.5, 4], target=[0, 0.5, 0], up=[0, 1, 0]),
-            "film": {"type": "hdrfilm", "width": 512, "height": 512, "rfilter": {"type": "box"}},
-            "sampler": {"type": sampler, "sample_count": n},
-        },
-        "sphere": {"type": "sphere", "center": [0, 0.5, 0], "radius": 0.5,
-                   "bsdf": {"type": "diffuse", "reflectance": {"type": "rgb", "value": [0.8] * 3}}},
-        "floor": {"type": "rectangle", "to_world": T().rotate([1, 0, 0], -90).scale([10, 10, 1]),
-                  "bsdf": {"type": "diffuse", "reflectance": {"type": "rgb", "value": [0.5] * 3}}},
-        "light": {"type": "point", "position": [2, 4, 2], "intensity": {"type": "rgb", "value": [30] * 3}},
-        "env": {"type": "constant", "radiance": {"type": "rgb", "value": [0.3, 0.35, 0.4]}},
-    })
+    scene = mi.load_dict(scene_dict(sampler, n, depth + 1))
     return np.array(mi.render(scene, spp=n, seed=seed))[..., :3].astype(np.float64)
 
 

@@ -71,12 +71,7 @@ impl Distribution1D {
             .saturating_sub(1)
             .min(n - 1);
         let w = self.cdf[i + 1] - self.cdf[i];
-        let ur = if w > 0.0 {
-            ((u - self.cdf[i]) / w).clamp(0.0, 1.0 - f32::EPSILON)
-        } else {
-            0.5
-        };
-        (i, w, ur)
+        (i, w, remap(u, self.cdf[i], w))
     }
 
     /// Continuous sample in `[0, 1)`: `(x, density, index)`.
@@ -121,6 +116,18 @@ impl Distribution2D {
         let iu = ((uv[0] * nu as f32) as usize).min(nu - 1);
         let iv = ((uv[1] * nv as f32) as usize).min(nv - 1);
         self.marginal.pdf(iv) * self.rows[iv].pdf(iu)
+    }
+}
+
+/// `u`'s position within the interval `[lo, lo + w)` of a distribution it fell in, again
+/// uniform in `[0, 1)` (0.5 for an empty interval), so the number that picked a cell or a
+/// light can sample it too.
+#[inline]
+pub(crate) fn remap(u: f32, lo: f32, w: f32) -> f32 {
+    if w > 0.0 {
+        ((u - lo) / w).clamp(0.0, 1.0 - f32::EPSILON)
+    } else {
+        0.5
     }
 }
 

@@ -288,12 +288,7 @@ impl LightSelect {
         };
         let i = find(cdf, u);
         let p = cdf[i + 1] - cdf[i];
-        let rest = if p > 0.0 {
-            ((u - cdf[i]) / p).clamp(0.0, 1.0 - f32::EPSILON)
-        } else {
-            0.5
-        };
-        Some((i, p, rest))
+        Some((i, p, crate::distrib::remap(u, cdf[i], p)))
     }
 }
 
